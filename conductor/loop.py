@@ -1,0 +1,121 @@
+"""The fixed-rate control loop: read → algorithms → safety → write, every tick.
+
+One tick (see ``docs/architecture.md``)::
+
+    clock.wait(k)          wall clock: sleep to the deadline; lockstep: no wait
+    driver.read(state)     measured joints, F/T, IMU
+    algorithm.step(state)  each algorithm in script order
+    safety.apply(state)    joint.*.ref -> joint.*.cmd (NaN rejected, ramp, limits)
+    safety.check_fall      tilt / base height
+    driver.write(state)    send joint.*.cmd (a simulator advances one period)
+    recorder.record        the tick's variables, incl. loop.* timing
+
+Any :class:`~conductor.errors.ConductorError` stops the loop; the caller puts
+the driver in its safe state and closes the recording.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from conductor.algorithm import Algorithm
+from conductor.driver import Driver
+from conductor.recording import Recorder
+from conductor.safety import Safety
+from conductor.state import State
+from conductor.timing import LockstepClock, TickTimer, WallClock
+
+
+def stage_names(algorithms: Sequence[Algorithm]) -> list[str]:
+    """Timing stage names: ``read``, ``alg_<name>`` per algorithm, ``safety``, ``write``."""
+    names, seen = [], set()
+    for a in algorithms:
+        name = f"alg_{a.name}"
+        while name in seen:
+            name += "_"
+        seen.add(name)
+        names.append(name)
+    return ["read", *names, "safety", "write"]
+
+
+@dataclass
+class LoopResult:
+    """How the loop ended.
+
+    Attributes:
+        ticks: ticks completed.
+        sim_time: run time reached [s].
+        reason: ``"duration"``, ``"done"`` or ``"max_duration"``.
+    """
+
+    ticks: int
+    sim_time: float
+    reason: str
+
+
+class Progress:
+    """Prints run progress to stderr about once a second of wall time."""
+
+    def __init__(self, total: float | None, enabled: bool):
+        self.total = total
+        self.enabled = enabled
+        self.start = time.perf_counter()
+        self.next_print = self.start + 1.0
+
+    def update(self, sim_time: float, force: bool = False) -> None:
+        """Print ``t=… s`` with the real-time factor if a second has passed."""
+        now = time.perf_counter()
+        if not self.enabled or (now < self.next_print and not force):
+            return
+        self.next_print = now + 1.0
+        wall = max(now - self.start, 1e-9)
+        total = f"/{self.total:.1f}" if self.total else ""
+        print(f"\r  t={sim_time:7.2f}{total} s  real-time x{sim_time / wall:5.2f}", end="",
+              file=sys.stderr, flush=True)
+        if force:
+            print(file=sys.stderr)
+
+
+def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, recorder: Recorder,
+             state: State, timer: TickTimer, *, period: float, lockstep: bool, duration: float | None,
+             max_duration: float, home_height: float, progress: bool = False,
+             on_tick: Callable[[int, State], None] | None = None) -> LoopResult:
+    """Run ticks until ``duration`` (or every algorithm is done, or ``max_duration``).
+
+    The driver must be active and ``state`` must hold a first read.
+    """
+    clock = LockstepClock(period) if lockstep else WallClock(period)
+    stages = timer.stages
+    limit = min(duration if duration is not None else max_duration, max_duration)
+    n_ticks = int(round(limit / period))
+    bar = Progress(limit, progress)
+    tasks = [a for a in algorithms if a.finite]
+    tick = 0
+    reason = "duration" if duration is not None and duration <= max_duration else "max_duration"
+    while tick < n_ticks:
+        timer.begin(clock.wait(tick))
+        state["time"] = tick * period
+        driver.read(state)
+        timer.lap("read")
+        for stage, algorithm in zip(stages[1:-2], algorithms):
+            algorithm.step(state)
+            timer.lap(stage)
+        safety.check_fall(state, home_height)
+        safety.apply(state)
+        timer.lap("safety")
+        driver.write(state)
+        timer.lap("write")
+        timer.end(state)
+        recorder.record(tick, state)
+        if on_tick is not None:
+            on_tick(tick, state)
+        tick += 1
+        bar.update(tick * period)
+        if tasks and all(a.done() for a in tasks):
+            reason = "done"
+            break
+    bar.update(tick * period, force=True)
+    return LoopResult(ticks=tick, sim_time=tick * period, reason=reason)

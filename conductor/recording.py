@@ -1,0 +1,105 @@
+"""Recording: every tick's state variables to Parquet parts and a rerun ``.rrd``.
+
+Rows are buffered in memory and flushed every ``flush_period`` seconds of run
+time. Each flush writes a *closed* Parquet file ``log/part-NNNNN.parquet`` (one
+column per variable, plus ``tick``), so a crash or an e-stop can lose at most
+the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
+flushes those too. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
+The same rows go to rerun as scalar series under ``state/<variable path>`` on
+the ``sim_time`` timeline.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import rerun as rr
+
+from conductor.config import RecordConfig
+from conductor.state import Schema, State
+
+
+def entity_path(variable: str) -> str:
+    """Rerun entity of a state variable: ``joint.LHP.pos`` → ``state/joint/LHP/pos``."""
+    return "state/" + variable.replace(".", "/")
+
+
+class Recorder:
+    """Writes a run's state variables as they are produced.
+
+    Args:
+        schema: the run's variables (column order).
+        out_dir: output directory; ``log/`` and ``run.rrd`` are created inside.
+        config: what to write and how often to flush.
+        period: control period [s], to size the flush buffer.
+        application: rerun application id.
+    """
+
+    def __init__(self, schema: Schema, out_dir: Path, config: RecordConfig, period: float,
+                 application: str = "conductor"):
+        self.schema = schema
+        self.out_dir = Path(out_dir)
+        self.config = config
+        self.capacity = max(1, int(round(config.flush_period / period)))
+        self._rows = np.empty((self.capacity, len(schema)))
+        self._ticks = np.empty(self.capacity, dtype=np.int64)
+        self._count = 0
+        self._parts = 0
+        self.rows_written = 0
+        self.log_dir = self.out_dir / "log"
+        self._arrow_schema = pa.schema([("tick", pa.int64())] + [(n, pa.float64()) for n in schema.names])
+        if config.parquet:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            for old in self.log_dir.glob("part-*.parquet"):
+                old.unlink()
+        self.rec: rr.RecordingStream | None = None
+        self._rerun_columns: list[tuple[int, str]] = []
+        if config.rerun:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self.rec = rr.RecordingStream(application)
+            self.rec.save(str(self.out_dir / "run.rrd"))
+            self._rerun_columns = [
+                (i, entity_path(n)) for i, n in enumerate(schema.names)
+                if any(fnmatch.fnmatchcase(n, p) for p in config.include)
+            ]
+
+    def record(self, tick: int, state: State) -> None:
+        """Buffer one tick; flush when the buffer is full."""
+        self._rows[self._count] = state.values
+        self._ticks[self._count] = tick
+        self._count += 1
+        if self._count == self.capacity:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write buffered rows to a new Parquet part and to rerun."""
+        n = self._count
+        if n == 0:
+            return
+        rows, ticks = self._rows[:n], self._ticks[:n]
+        if self.config.parquet:
+            arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
+            table = pa.Table.from_arrays(arrays, schema=self._arrow_schema)
+            pq.write_table(table, self.log_dir / f"part-{self._parts:05d}.parquet")
+            self._parts += 1
+        if self.rec is not None:
+            times = rows[:, self.schema.index("time")]
+            index = [rr.TimeColumn("sim_time", duration=times)]
+            for i, path in self._rerun_columns:
+                rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]),
+                                recording=self.rec)
+            self.rec.flush()
+        self.rows_written += n
+        self._count = 0
+
+    def close(self) -> None:
+        """Flush what is left and finish the ``.rrd`` (safe to call twice)."""
+        self.flush()
+        if self.rec is not None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None

@@ -1,0 +1,126 @@
+"""Loop clocks and per-tick timing statistics.
+
+Two clocks drive the fixed-rate loop:
+
+- :class:`WallClock` sleeps until each tick's deadline (real time);
+- :class:`LockstepClock` never sleeps: simulated time advances one period per
+  tick, as fast as the machine allows.
+
+:class:`TickTimer` measures every tick's period, lateness and stage durations,
+and writes them into ``loop.*`` state variables so they are logged like any
+other signal.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import numpy as np
+
+from conductor.state import State, Variable
+
+
+class LockstepClock:
+    """Simulated time: tick k starts at k·period; :meth:`wait` returns at once."""
+
+    lockstep = True
+
+    def __init__(self, period: float):
+        self.period = period
+
+    def wait(self, tick: int) -> float:
+        """Lateness of tick ``tick`` [s] (always 0)."""
+        return 0.0
+
+
+class WallClock:
+    """Real time: tick k is due at start + k·period; late ticks run at once (no catch-up burst)."""
+
+    lockstep = False
+
+    def __init__(self, period: float):
+        self.period = period
+        self.start = time.perf_counter()
+
+    def wait(self, tick: int) -> float:
+        """Sleep until tick ``tick`` is due; return how late it started [s]."""
+        due = self.start + tick * self.period
+        now = time.perf_counter()
+        if due - now > 2e-4:
+            time.sleep(due - now - 1e-4)
+        while (now := time.perf_counter()) < due:  # spin the last 100 µs for precision
+            pass
+        return now - due
+
+
+def timing_variables(stages: Sequence[str]) -> list[Variable]:
+    """``loop.*`` variables: period, lateness, overrun flag and one per stage."""
+    return [
+        Variable("loop.period", "s", "measured time since the previous tick started"),
+        Variable("loop.lateness", "s", "start time minus due time"),
+        Variable("loop.overrun", "1", "1 when the tick's work exceeded the period"),
+        *(Variable(f"loop.stage.{s}", "s", f"duration of stage {s}") for s in stages),
+    ]
+
+
+class TickTimer:
+    """Collects stage durations of the current tick and the run's statistics."""
+
+    def __init__(self, stages: Sequence[str], period: float):
+        self.stages = list(stages)
+        self.period = period
+        self.periods: list[float] = []
+        self.lateness: list[float] = []
+        self.work: list[float] = []
+        self.stage_times: dict[str, list[float]] = {s: [] for s in self.stages}
+        self._tick_start: float | None = None
+        self._mark = 0.0
+        self._current: dict[str, float] = {}
+
+    def begin(self, lateness: float) -> None:
+        """Mark the start of a tick."""
+        now = time.perf_counter()
+        if self._tick_start is not None:
+            self.periods.append(now - self._tick_start)
+        self._tick_start = self._mark = now
+        self.lateness.append(lateness)
+        self._current = {}
+
+    def lap(self, stage: str) -> None:
+        """Close the stage ``stage`` (time since the previous lap or begin)."""
+        now = time.perf_counter()
+        self._current[stage] = self._current.get(stage, 0.0) + now - self._mark
+        self._mark = now
+
+    def end(self, state: State) -> None:
+        """Close the tick and publish its figures into ``loop.*`` variables."""
+        work = time.perf_counter() - self._tick_start
+        self.work.append(work)
+        for s in self.stages:
+            v = self._current.get(s, 0.0)
+            self.stage_times[s].append(v)
+            state[f"loop.stage.{s}"] = v
+        state["loop.period"] = self.periods[-1] if self.periods else np.nan
+        state["loop.lateness"] = self.lateness[-1]
+        state["loop.overrun"] = float(work > self.period)
+
+    def summary(self) -> dict:
+        """Achieved rate, period/lateness percentiles [ms], overruns and per-stage means/p99 [ms]."""
+
+        def ms(values: list[float], q: float) -> float:
+            return round(float(np.percentile(values, q)) * 1e3, 4) if values else float("nan")
+
+        total = sum(self.periods)
+        return {
+            "ticks": len(self.work),
+            "target_rate_hz": round(1.0 / self.period, 3),
+            "achieved_rate_hz": round(len(self.periods) / total, 3) if total > 0 else None,
+            "period_ms": {"p50": ms(self.periods, 50), "p99": ms(self.periods, 99)},
+            "lateness_ms": {"p50": ms(self.lateness, 50), "p99": ms(self.lateness, 99),
+                            "max": ms(self.lateness, 100)},
+            "overruns": int(sum(w > self.period for w in self.work)),
+            "work_ms": {"p50": ms(self.work, 50), "p99": ms(self.work, 99)},
+            "stages_ms": {s: {"mean": round(float(np.mean(v)) * 1e3, 4) if v else None, "p99": ms(v, 99)}
+                          for s, v in self.stage_times.items()},
+        }

@@ -1,0 +1,34 @@
+"""Shared fixtures: the example third-party plugin, installed for the test session."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PLUGIN_SRC = Path(__file__).parent / "plugin_example"
+
+
+@pytest.fixture(scope="session")
+def toy_plugin(tmp_path_factory) -> Path:
+    """Install ``tests/plugin_example`` with pip into a private directory on ``sys.path``.
+
+    This is a real pip install of a separate distribution; Conductor finds it only
+    through its entry points.
+    """
+    target = tmp_path_factory.mktemp("plugin_site")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+         "--target", str(target), str(PLUGIN_SRC)],
+        check=True, capture_output=True, text=True,
+        env={**os.environ, "PIP_DISABLE_PIP_VERSION_CHECK": "1"},
+    )
+    sys.path.insert(0, str(target))
+    importlib.invalidate_caches()
+    yield target
+    sys.path.remove(str(target))
