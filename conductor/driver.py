@@ -11,7 +11,13 @@ Lifecycle (see ``docs/lifecycle.md``), called by the loop in this order::
 
 A driver maps state variables to its device and nothing else: it never plans,
 filters or decides. Faults raise :class:`conductor.errors.DriverError` naming the
-device and joints; the loop then calls :meth:`Driver.safe_state`.
+device and joints; the loop then calls :meth:`Driver.safe_state`. The e-stop
+latches: after ``safe_state()``, ``write()`` sends no new targets (a simulator
+still advances time), so nothing can move the robot out of its safe state.
+
+Defense in depth: ``write()`` takes its targets from :meth:`Driver.command`,
+which rejects non-finite or out-of-limit values even though the safety layer
+has already checked them.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from conductor.errors import SafetyError
 from conductor.platform import Platform
 from conductor.state import State, Variable
 
@@ -62,6 +69,25 @@ class Driver(abc.ABC):
         self.platform = platform
         self.options = options
         self.context = context
+
+    def command(self, state: State) -> np.ndarray:
+        """The ``joint.*.cmd`` vector [rad], checked against the platform.
+
+        Raises:
+            SafetyError: a command is NaN/inf or outside its joint's limits; the
+                message names the joint. Nothing must be sent in that case.
+        """
+        cmd = state.view("joint.*.cmd")
+        if not hasattr(self, "_lower"):
+            self._lower = np.array([j.lower for j in self.platform.joints]) - 1e-9
+            self._upper = np.array([j.upper for j in self.platform.joints]) + 1e-9
+        bad = ~np.isfinite(cmd) | (cmd < self._lower) | (cmd > self._upper)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            j = self.platform.joints[i]
+            raise SafetyError(f"{self.name}: refusing command {cmd[i]!r} rad for joint {j.name} "
+                              f"(limits {j.lower}..{j.upper}); nothing was sent")
+        return cmd
 
     def extra_variables(self) -> list[Variable]:
         """Variables beyond the platform's that this driver fills (e.g. ``truth.*``)."""

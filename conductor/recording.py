@@ -58,6 +58,7 @@ class Recorder:
                 old.unlink()
         self.rec: rr.RecordingStream | None = None
         self._rerun_columns: list[tuple[int, str]] = []
+        self._points2d: list[tuple[str, int, int]] = []
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
@@ -66,6 +67,15 @@ class Recorder:
                 (i, entity_path(n)) for i, n in enumerate(schema.names)
                 if any(fnmatch.fnmatchcase(n, p) for p in config.include)
             ]
+
+    def add_points2d(self, entity: str, x: str, y: str) -> None:
+        """Also log variables ``x`` and ``y`` as a moving 2D point ``entity`` (top views)."""
+        self._points2d.append((entity, self.schema.index(x), self.schema.index(y)))
+
+    def log_static(self, entity: str, archetype: object) -> None:
+        """Log timeless geometry (planned footprints, terrain outline) to the recording."""
+        if self.rec is not None:
+            self.rec.log(entity, archetype, static=True)
 
     def record(self, tick: int, state: State) -> None:
         """Buffer one tick; flush when the buffer is full."""
@@ -92,6 +102,9 @@ class Recorder:
             for i, path in self._rerun_columns:
                 rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]),
                                 recording=self.rec)
+            for entity, ix, iy in self._points2d:
+                points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
+                rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
             self.rec.flush()
         self.rows_written += n
         self._count = 0

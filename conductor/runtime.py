@@ -107,6 +107,10 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
     safety = Safety(platform, config.safety, period)
     timer = TickTimer(stages, period)
     recorder = Recorder(schema, out_dir, config.record, period, application=f"conductor_{platform.name}")
+    for entity, (x, y) in ctx.points2d.items():
+        recorder.add_points2d(entity, x, y)
+    for entity, archetype in ctx.static:
+        recorder.log_static(entity, archetype)
     if recorder.rec is not None and hasattr(script, "blueprint"):
         recorder.rec.send_blueprint(script.blueprint(ctx))
 

@@ -42,6 +42,9 @@ class ScriptContext:
         config_name: config file path, for error messages.
         algorithms: algorithms added so far, run in this order every tick.
         duration: run length [s]; None runs until every algorithm is done.
+        points2d: rerun entity -> (x variable, y variable), logged as a moving point
+            (e.g. ``{"top/zmp": ("zmp.x", "zmp.y")}`` for a top view).
+        static: (rerun entity, archetype) pairs logged once, timeless (footprints).
     """
 
     platform: Platform
@@ -50,6 +53,8 @@ class ScriptContext:
     config_name: str = "<config>"
     algorithms: list[Algorithm] = field(default_factory=list)
     duration: float | None = None
+    points2d: dict[str, tuple[str, str]] = field(default_factory=dict)
+    static: list[tuple[str, Any]] = field(default_factory=list)
 
     def params(self, cls: type[P]) -> P:
         """The config's ``script:`` section validated as dataclass ``cls``.

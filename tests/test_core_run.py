@@ -65,10 +65,18 @@ def test_wall_clock_keeps_rate(toy_plugin, tmp_path):
 
 def test_missing_variable_names_variable_and_platform(toy_plugin, tmp_path):
     script = write_script(tmp_path, """
+        from conductor.algorithm import Algorithm
+
+        class NeedsFeet(Algorithm):
+            name = "needs_feet"
+            reads = ("joint.*.pos", "ft.lfoot.*")
+            def step(self, state):
+                pass
+
         def build(ctx):
-            ctx.add("estimator")
+            ctx.add(NeedsFeet(ctx.platform))
         """)
-    with pytest.raises(StateError, match=r"estimator.*toy_arm.*ft\.lfoot"):
+    with pytest.raises(StateError, match=r"algorithm needs_feet: platform toy_arm has no .*'ft\.lfoot\.\*'"):
         run(toy_config(), script, tmp_path / "out")
     assert not (tmp_path / "out" / "summary.json").exists()  # failed before touching the robot
 

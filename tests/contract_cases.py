@@ -1,0 +1,26 @@
+"""Driver cases for the contract suite; each driver family adds its own here."""
+
+from __future__ import annotations
+
+import contextlib
+
+from conductor import registry
+from conductor.driver import DriverContext
+from conductor.runtime import load_platform
+from conductor.world import World
+from driver_contract import DriverCase
+
+
+def sim_case(driver_name: str, platform_name: str) -> DriverCase:
+    """A simulator driver on flat ground."""
+
+    @contextlib.contextmanager
+    def make(safe_mode: str):
+        cls = registry.load("driver", driver_name)
+        ctx = DriverContext(period=0.005, lockstep=True, world=World(), safe_mode=safe_mode)
+        yield cls(load_platform(platform_name), cls.Options(), ctx)
+
+    return DriverCase(id=f"{driver_name}-{platform_name}", make=make)
+
+
+CASES = [sim_case(d, p) for d in ("mujoco", "pybullet") for p in ("mini_hubo", "drc_hubo")]
