@@ -44,7 +44,9 @@ class RobotModel:
         if sorted(pin_names) != sorted(platform.joint_names):
             missing = sorted(set(platform.joint_names) - set(pin_names))
             extra = sorted(set(pin_names) - set(platform.joint_names))
-            raise ValueError(f"platform {platform.name}: URDF {platform.urdf} lacks joints {missing}, has extra {extra}")
+            raise ValueError(
+                f"platform {platform.name}: URDF {platform.urdf} lacks joints {missing}, has extra {extra}"
+            )
         if self.model.frames[self.model.getFrameId(platform.base_link)].parentJoint != 1:
             raise ValueError(f"platform {platform.name}: base link {platform.base_link!r} is not the URDF root")
         ids = [self.model.getJointId(n) for n in platform.joint_names]
@@ -52,6 +54,7 @@ class RobotModel:
         self._v_columns = np.concatenate([np.arange(6), [self.model.joints[i].idx_v for i in ids]])
         self._q = pin.neutral(self.model)
         self._cached = np.full(self.model.nq, np.nan)
+        self._com = np.zeros(3)
         self._frames: dict[str, int] = {}
         self.total_mass: float = float(pin.computeTotalMass(self.model))
         """Sum of all link masses [kg]."""
@@ -83,7 +86,7 @@ class RobotModel:
             return
         pin.forwardKinematics(self.model, self.data, full)
         pin.updateFramePlacements(self.model, self.data)
-        pin.centerOfMass(self.model, self.data, pin.KinematicLevel.POSITION, False)
+        self._com = pin.centerOfMass(self.model, self.data, pin.KinematicLevel.POSITION, False).copy()
         self._cached = full
 
     def frame_id(self, name: str) -> int:
@@ -99,7 +102,7 @@ class RobotModel:
             base_quat: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> np.ndarray:
         """Whole-body center of mass in the world frame [m], shape (3,)."""
         self._update(q, base_position, base_quat)
-        return self.data.com[0].copy()
+        return self._com.copy()
 
     def frame_pose(self, name: str, q: ArrayLike, base_position: ArrayLike = (0.0, 0.0, 0.0),
                    base_quat: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
