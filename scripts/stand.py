@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from conductor.dashboard import recorded_names, standing_blueprint, style_series
+
 
 @dataclass
 class Params:
@@ -25,6 +27,12 @@ def build(ctx):
     ctx.add("estimator")
     ctx.add("posture", pose="home")
     ctx.duration = params.duration
+    style_series(ctx)
+
+
+def blueprint(ctx):
+    """ZMP, CoM and loop-timing views (docs/dashboards.md)."""
+    return standing_blueprint(ctx.platform, recorded_names(ctx))
 
 
 def summarize(log, ctx):

@@ -1,0 +1,186 @@
+"""Optimal ZMP preview control (Kajita et al.), thesis section 3.4, Eq. 3.19–3.28.
+
+The CoM jerk ``u`` drives the discrete cart-table model (Eq. 3.19–3.22). The
+controller minimizes Eq. 3.23 over the augmented incremental state of Eq.
+3.24–3.27; the Riccati solution (scipy's DARE) gives the integral gain ``G_i``,
+the state gain ``G_x`` and the preview gains ``G_p(j)`` of the control law
+Eq. 3.28::
+
+    u(k) = -G_i Σ_{i<=k} e(i) - G_x x(k) - Σ_{j=1..N_L} G_p(j) p_ref(k + j)
+
+Two modes share the gains: :func:`preview_plan` runs a whole reference offline
+(vectorized over the axes and over the preview sums), :class:`OnlinePreview`
+advances one tick at a time with a ring buffer of the next ``N_L`` references.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+from conductor_algorithms.lipm import GRAVITY, cart_table
+from conductor_algorithms.ranges import check_ranges
+
+
+@dataclass
+class PreviewParams:
+    """Weights and horizon of the preview controller (Eq. 3.23; defaults from section 3.4).
+
+    Attributes:
+        qe: weight ``Q_e`` of the ZMP error.
+        qx: weight of the incremental state, ``Q_x = qx I₃``.
+        r: weight ``R`` of the incremental jerk.
+        horizon: preview time ``N_L dt`` [s]; the thesis uses more than 1.5 s.
+    """
+
+    qe: float = field(default=1.0, metadata={"min": 1e-12, "max": 1e12})
+    qx: float = field(default=0.0, metadata={"min": 0.0, "max": 1e12})
+    r: float = field(default=1e-6, metadata={"min": 1e-15, "max": 1e12})
+    horizon: float = field(default=1.6, metadata={"min": 0.0, "max": 10.0})
+
+    def __post_init__(self) -> None:
+        check_ranges(self)
+
+
+@dataclass(frozen=True)
+class PreviewGains:
+    """Gains of Eq. 3.28 for one control period and CoM height.
+
+    Attributes:
+        dt: control period [s].
+        com_height: ``z_c`` [m].
+        a: ``A`` of Eq. 3.22, (3, 3).
+        b: ``B``, (3,).
+        c: ``C``, (3,).
+        gi: integral gain ``G_i``.
+        gx: state gain ``G_x``, (3,).
+        gp: preview gains ``G_p(1..N_L)``, (N_L,).
+    """
+
+    dt: float
+    com_height: float
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    gi: float
+    gx: np.ndarray
+    gp: np.ndarray
+
+    @property
+    def n_preview(self) -> int:
+        """Number of previewed samples ``N_L``."""
+        return len(self.gp)
+
+
+def preview_gains(dt: float, com_height: float, params: PreviewParams | None = None,
+                  gravity: float = GRAVITY) -> PreviewGains:
+    """Solve the DARE of the augmented system Eq. 3.24–3.27 and return the gains of Eq. 3.28.
+
+    With ``K = (R + B̃ᵀPB̃)⁻¹ B̃ᵀ P Ã = [G_i, G_x]`` and ``Ã_c = Ã - B̃K``, the preview
+    gains are ``G_p(1) = -G_i`` and ``G_p(j) = (R + B̃ᵀPB̃)⁻¹ B̃ᵀ X(j-1)`` with
+    ``X(1) = -Ã_cᵀ P Ĩ``, ``X(j) = Ã_cᵀ X(j-1)``, ``Ĩ = [1, 0, 0, 0]ᵀ``.
+    """
+    params = params or PreviewParams()
+    if dt <= 0 or com_height <= 0:
+        raise ValueError(f"preview_gains: dt {dt} and com_height {com_height} must be positive")
+    a, b, c = cart_table(dt, com_height, gravity)
+    at = np.zeros((4, 4))
+    at[0, 0] = 1.0
+    at[0, 1:] = c @ a
+    at[1:, 1:] = a
+    bt = np.concatenate([[c @ b], b])[:, None]
+    q = np.diag([params.qe, params.qx, params.qx, params.qx])
+    r = np.array([[params.r]])
+    p = solve_discrete_are(at, bt, q, r)
+    inv = 1.0 / float(params.r + (bt.T @ p @ bt)[0, 0])
+    k = inv * (bt.T @ p @ at).ravel()
+    ac = at - bt @ k[None, :]
+    n_l = int(round(params.horizon / dt))
+    gp = np.empty(n_l)
+    x = -ac.T @ p[:, 0]
+    for j in range(n_l):
+        gp[j] = -k[0] if j == 0 else inv * float(bt[:, 0] @ x)
+        if j > 0:
+            x = ac.T @ x
+    return PreviewGains(dt, com_height, a, b, c, float(k[0]), k[1:].copy(), gp)
+
+
+def preview_plan(zmp_ref: np.ndarray, gains: PreviewGains, initial: np.ndarray | None = None) -> np.ndarray:
+    """CoM trajectory tracking a reference ZMP, offline (Eq. 3.28 over the whole reference).
+
+    References past the end are held at the last value.
+
+    Args:
+        zmp_ref: reference ZMP, (N,) or (N, d) [m].
+        gains: from :func:`preview_gains`.
+        initial: CoM state (position, velocity, acceleration) at sample 0, (3,) or (3, d);
+            by default at rest over ``zmp_ref[0]``.
+
+    Returns:
+        CoM states per sample, (N, 3) or (N, 3, d): position, velocity, acceleration.
+    """
+    ref = np.asarray(zmp_ref, dtype=float)
+    flat = ref.ndim == 1
+    ref = ref[:, None] if flat else ref
+    n, n_l = len(ref), gains.n_preview
+    padded = np.concatenate([ref, np.repeat(ref[-1:], n_l + 1, axis=0)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n_l, axis=0)[1 : n + 1]
+    preview = windows @ gains.gp  # (n, d): Σ G_p(j) p_ref(k + j)
+    x = _initial_state(initial, ref[0])
+    closed = gains.a - np.outer(gains.b, gains.gx)
+    out = np.empty((n, 3, ref.shape[1]))
+    err = np.zeros(ref.shape[1])
+    bgi = gains.b[:, None] * gains.gi
+    for k in range(n):
+        out[k] = x
+        err += gains.c @ x - ref[k]
+        x = closed @ x - bgi * err - gains.b[:, None] * preview[k]
+    return out[..., 0] if flat else out
+
+
+class OnlinePreview:
+    """Per-tick preview control with a ring buffer of the next ``N_L`` reference ZMPs (Eq. 3.28).
+
+    At every tick the caller supplies the reference ``N_L`` samples ahead; the
+    buffer starts filled with ``initial_zmp`` (the robot standing).
+    """
+
+    def __init__(self, gains: PreviewGains, initial_zmp: np.ndarray, initial_state: np.ndarray | None = None):
+        zmp = np.atleast_1d(np.asarray(initial_zmp, dtype=float))
+        self.gains = gains
+        self._n = gains.n_preview + 1
+        self._ring = np.repeat(zmp[None, :], 2 * self._n, axis=0)
+        self._head = 0
+        self._x = _initial_state(initial_state, zmp)
+        self._err = np.zeros(len(zmp))
+        self._closed = gains.a - np.outer(gains.b, gains.gx)
+
+    @property
+    def state(self) -> np.ndarray:
+        """Current CoM state (position, velocity, acceleration), (3, d)."""
+        return self._x.copy()
+
+    def step(self, zmp_ahead: np.ndarray) -> np.ndarray:
+        """Push the reference ``N_L`` ticks ahead and return this tick's CoM state, (3, d)."""
+        n, h = self._n, self._head
+        value = np.asarray(zmp_ahead, dtype=float)
+        self._ring[h] = value
+        self._ring[h + n] = value
+        self._head = (h + 1) % n
+        window = self._ring[self._head : self._head + n]  # p_ref(k) .. p_ref(k + N_L)
+        x = self._x
+        g = self.gains
+        self._err += g.c @ x - window[0]
+        self._x = self._closed @ x - g.b[:, None] * (g.gi * self._err + g.gp @ window[1:])
+        return x.copy()
+
+
+def _initial_state(initial: np.ndarray | None, zmp: np.ndarray) -> np.ndarray:
+    if initial is None:
+        x = np.zeros((3, len(zmp)))
+        x[0] = zmp
+        return x
+    x = np.asarray(initial, dtype=float)
+    return x.reshape(3, -1).copy()

@@ -1,0 +1,189 @@
+"""One walk, planned offline: footholds → reference ZMP → CoM → feet → leg joints.
+
+:func:`plan_walk` turns typed :class:`~conductor_algorithms.walk_params.WalkParams`
+into a :class:`WalkPlan` of arrays sampled at the control rate, chaining the
+thesis' planning stack: footholds (sections 3.3, 4.5), phase timing (4.3), the
+reference ZMP (3.3), the CoM from the chosen planner (3.4, 3.5, 4.1, 4.2), the
+vertical CoM and pelvis height (4.3, 4.4), cycloid swing feet (3.6, 4.3) and
+the analytic vector IK (3.7). Bad parameters are rejected before anything is
+planned, with an error naming the parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from conductor.errors import ConfigError
+from conductor.world import Terrain
+from conductor_algorithms import cycloid, footsteps, phases, preview, swing
+from conductor_algorithms.footsteps import Footstep, StepTable
+from conductor_algorithms.ik import LEG_JOINTS, UnreachableError, rot_z, rpy, solve_legs
+from conductor_algorithms.lipm import GRAVITY, zmp_from_com
+from conductor_algorithms.walk_params import WalkingRobot, WalkParams, check_walk, resolved_com_height
+from conductor_algorithms.zmp_reference import reference_zmp
+
+#: Codes of :attr:`WalkPlan.support`.
+DOUBLE, LEFT, RIGHT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class WalkPlan:
+    """A walk sampled every ``dt``; all positions in the world frame [m], angles [rad].
+
+    Attributes:
+        params: the parameters the plan was made from.
+        dt: control period [s].
+        com_height: LIPM height ``z_c`` above the support sole [m].
+        t: sample times, (N,) [s].
+        zmp_ref: reference ZMP (x, y), (N, 2).
+        com: planned CoM (x, y, z), (N, 3).
+        pelvis: pelvis origin, (N, 3).
+        pelvis_rpy: pelvis roll, pitch, yaw, (N, 3).
+        lfoot: left sole center and yaw (x, y, z, yaw), (N, 4).
+        rfoot: right sole center and yaw, (N, 4).
+        swing: swing height of the left and right sole above the line between its footholds, (N, 2).
+        support: :data:`DOUBLE`, :data:`LEFT` or :data:`RIGHT` per sample, (N,).
+        phase: :class:`~conductor_algorithms.phases.Phase` code per sample, (N,).
+        step: step index per sample (-1 before the first, ``n_steps`` after the last), (N,).
+        joints: leg joint references in :attr:`joint_names` order, (N, 12).
+        joint_names: hubo-ach names of the leg joints.
+        footholds: the initial left and right footholds, then one per step.
+    """
+
+    params: WalkParams
+    dt: float
+    com_height: float
+    t: np.ndarray
+    zmp_ref: np.ndarray
+    com: np.ndarray
+    pelvis: np.ndarray
+    pelvis_rpy: np.ndarray
+    lfoot: np.ndarray
+    rfoot: np.ndarray
+    swing: np.ndarray
+    support: np.ndarray
+    phase: np.ndarray
+    step: np.ndarray
+    joints: np.ndarray
+    joint_names: tuple[str, ...]
+    footholds: tuple[Footstep, ...]
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample [s]."""
+        return float(self.t[-1])
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps, the closing step included."""
+        return len(self.footholds) - 2
+
+    def joint(self, name: str) -> np.ndarray:
+        """Reference of one leg joint, (N,) [rad]; raises ``KeyError`` naming the joint."""
+        try:
+            return self.joints[:, self.joint_names.index(name)]
+        except ValueError:
+            raise KeyError(f"walk plan has no joint {name!r} (legs: {', '.join(self.joint_names)})") from None
+
+    def planned_zmp(self, gravity: float = GRAVITY) -> np.ndarray:
+        """Cart-table ZMP of the planned CoM (Eq. 3.16–3.17), (N, 2)."""
+        return zmp_from_com(self.com[:, :2], self.dt, self.com_height, gravity)
+
+
+def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None = None,
+              start: tuple[float, float, float] = (0.0, 0.0, 0.0), gravity: float = GRAVITY) -> WalkPlan:
+    """Plan a whole walk.
+
+    Args:
+        params: walking parameters.
+        robot: leg geometry, feet, control rate and home pose of the robot.
+        terrain: ground for foothold heights and obstacles; flat when ``None``.
+        start: walking-frame pose (x, y, yaw) between the feet at the start.
+        gravity: ``g`` [m/s²].
+
+    Raises:
+        ConfigError: a parameter the robot cannot walk with (named in the message), including
+            a plan whose leg targets are out of reach (the message names the step, sample and foot).
+    """
+    check_walk(params, robot)
+    dt, legs = robot.dt, robot.legs
+    zc = resolved_com_height(params, robot)
+    spacing = params.foot_spacing if params.foot_spacing is not None else 2.0 * legs.hip_y
+    first = None if params.first_foot == "auto" else params.first_foot
+    if params.path:
+        try:
+            sides, inc = footsteps.follow_path(params.path, start, abs(params.stride), math.radians(abs(params.turn)),
+                                               first or "left")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    else:
+        sides, inc = footsteps.step_increments(params.steps, params.stride, params.lateral,
+                                               math.radians(params.turn), first)
+    left0, right0, steps = footsteps.place_footsteps(sides, inc, spacing, start, terrain,
+                                                     robot.foot_length, robot.foot_width)
+    table = footsteps.step_table(left0, right0, steps)
+    timeline = phases.make_timeline(table.n, params.ssp, params.dsp, dt, params.stand_before, params.stand_after)
+
+    zmp_ref = reference_zmp(timeline, table, smooth=params.planner == "static")
+    lfoot, rfoot, lift = swing.foot_trajectories(timeline, table, params.foot_lift)
+    heading = lfoot[:, 3] + footsteps.wrap_angle(rfoot[:, 3] - lfoot[:, 3]) / 2.0
+    com_xy = _plan_com(params, timeline, table, zmp_ref, heading, zc, dt, gravity)
+    com_z = _vertical_com(params, timeline, table, zc, robot)
+    com = np.column_stack([com_xy, com_z])
+
+    roll, pitch = math.radians(params.torso_roll), math.radians(params.torso_pitch)
+    pelvis_rpy = np.column_stack([np.full_like(heading, roll), np.full_like(heading, pitch), heading])
+    pelvis_rot = rpy(pelvis_rpy[:, 0], pelvis_rpy[:, 1], pelvis_rpy[:, 2])
+    pelvis = com - pelvis_rot @ np.asarray(robot.com_offset, dtype=float)
+    try:
+        joints = solve_legs(legs, pelvis, pelvis_rot, lfoot[:, :3], rot_z(lfoot[:, 3]), rfoot[:, :3],
+                            rot_z(rfoot[:, 3]), label=timeline.step, dt=dt)
+    except UnreachableError as exc:
+        raise ConfigError(f"stride: the walk (stride {params.stride} m, lateral {params.lateral} m, turn "
+                          f"{params.turn} deg, com_height {zc:.4f} m) is out of {robot.name}'s reach: {exc}") from None
+
+    swinging = np.isin(timeline.phase, (phases.Phase.USSP, phases.Phase.DSSP))
+    left_swings = table.left_swings[timeline.step_index] if table.n else np.zeros(len(timeline.t), bool)
+    support = np.where(swinging, np.where(left_swings, RIGHT, LEFT), DOUBLE)
+    return WalkPlan(params, dt, zc, timeline.t, zmp_ref, com, pelvis, pelvis_rpy, lfoot, rfoot, lift, support,
+                    timeline.phase, timeline.step, joints, LEG_JOINTS, (left0, right0, *steps))
+
+
+def _plan_com(params: WalkParams, timeline: phases.Timeline, table: StepTable, zmp_ref: np.ndarray,
+              heading: np.ndarray, zc: float, dt: float, gravity: float) -> np.ndarray:
+    """Horizontal CoM of the chosen planner, (N, 2)."""
+    if params.planner == "static":
+        return zmp_ref.copy()  # section 4.2: CoM = ZMP
+    if params.planner == "cycloid":
+        return cycloid.cycloid_com(timeline, table, zc, params.weight, gravity)
+    gains = preview.preview_gains(dt, zc, params.preview, gravity)
+    lateral = preview.preview_plan(zmp_ref, gains)[:, 0]
+    if params.planner == "preview":
+        return lateral
+    forward = cycloid.cycloid_com(timeline, table, zc, params.weight, gravity)
+    return cycloid.combine(forward, lateral, heading)
+
+
+def _vertical_com(params: WalkParams, timeline: phases.Timeline, table: StepTable, zc: float,
+                  robot: WalkingRobot) -> np.ndarray:
+    """CoM height per sample: ground levels (section 4.3) and the pelvis adjustment (Eq. 4.1)."""
+    initial = float(min(table.left[0, 2], table.right[0, 2]))
+    if table.n == 0:
+        return np.full(len(timeline.t), initial + zc)
+    levels = phases.ground_levels(table.support[:, 2], table.land[:, 2], initial)
+    drop = None
+    if params.pelvis_adjust:
+        legs = robot.legs
+        nominal = zc - robot.com_offset[2] - legs.hip_z - legs.ankle_z
+        rel = table.land[:, :2] - table.support[:, :2]
+        yaw = table.support[:, 3]
+        stride = np.abs(np.cos(yaw) * rel[:, 0] + np.sin(yaw) * rel[:, 1])
+        height = phases.pelvis_height(stride, robot.leg_reach, params.crouch, robot.com_offset[0])
+        drop = np.minimum(0.0, height - nominal)
+    return phases.vertical_com(timeline, levels, zc, drop)

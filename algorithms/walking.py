@@ -1,0 +1,144 @@
+"""The walking algorithm: plays a :class:`~conductor_algorithms.walk_plan.WalkPlan` tick by tick.
+
+The plan is made when the algorithm is built, so bad parameters are rejected
+before the robot moves. Each tick writes the twelve leg joint references and
+the plan's state variables (``plan.zmp.*``, ``plan.com.*``, ``plan.lfoot.*``,
+``plan.rfoot.*``, ``plan.support``) for recording and dashboards. In online
+mode the horizontal CoM comes from :class:`~conductor_algorithms.preview.OnlinePreview`
+one tick at a time (fed the reference ZMP ``N_L`` ticks ahead, Eq. 3.28) and the
+legs are solved for that tick only; the offline plan supplies the footholds,
+the swing feet and the vertical CoM.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from conductor.algorithm import Algorithm
+from conductor.errors import ConfigError
+from conductor.platform import Platform
+from conductor.state import State, Variable
+from conductor.typed import from_data
+from conductor.world import Terrain
+from conductor_algorithms import cycloid, preview
+from conductor_algorithms.ik import LEG_JOINTS, rot_z, rpy, solve_legs
+from conductor_algorithms.walk_params import WalkingRobot, WalkParams
+from conductor_algorithms.walk_plan import WalkPlan, plan_walk
+
+PLAN_VARIABLES = (
+    Variable("plan.zmp.x", "m", "reference ZMP, world frame"),
+    Variable("plan.zmp.y", "m", "reference ZMP, world frame"),
+    Variable("plan.com.x", "m", "planned CoM, world frame"),
+    Variable("plan.com.y", "m", "planned CoM, world frame"),
+    Variable("plan.com.z", "m", "planned CoM, world frame"),
+    Variable("plan.lfoot.x", "m", "planned left sole center"),
+    Variable("plan.lfoot.y", "m", "planned left sole center"),
+    Variable("plan.lfoot.z", "m", "planned left sole center"),
+    Variable("plan.rfoot.x", "m", "planned right sole center"),
+    Variable("plan.rfoot.y", "m", "planned right sole center"),
+    Variable("plan.rfoot.z", "m", "planned right sole center"),
+    Variable("plan.support", "1", "0 double support, 1 left foot, 2 right foot"),
+)
+
+
+class Walking(Algorithm):
+    """Walk as planned from :class:`WalkParams` (sections 3.3–4.5 of the thesis).
+
+    Args:
+        platform: the robot.
+        params: walking parameters (a mapping is validated as :class:`WalkParams`).
+        terrain: ground for footholds and obstacles; flat when ``None``.
+        online: compute the horizontal CoM by per-tick preview control (planners
+            ``preview`` and ``combined`` only).
+        com_offset: CoM in the pelvis frame in the home pose [m] (e.g. from ``RobotModel.com``).
+        rate: control rate [Hz]; the platform's by default.
+
+    Raises:
+        ConfigError: a parameter the robot cannot walk with, named in the message.
+    """
+
+    name = "walking"
+    reads = ("time",)
+    writes = tuple(f"joint.{j}.ref" for j in LEG_JOINTS) + tuple(v.name for v in PLAN_VARIABLES)
+
+    def __init__(self, platform: Platform, params: WalkParams | Mapping[str, Any] | None = None,
+                 terrain: Terrain | None = None, online: bool = False,
+                 com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0), rate: float | None = None):
+        super().__init__(platform)
+        if params is None or isinstance(params, Mapping):
+            params = from_data(WalkParams, dict(params or {}), "walking")
+        if online and params.planner not in ("preview", "combined"):
+            raise ConfigError(f"online: per-tick planning needs the preview or combined planner, not {params.planner!r}")
+        self.params = params
+        self.robot = WalkingRobot.from_platform(platform, com_offset, rate)
+        started = time.perf_counter()
+        self.plan: WalkPlan = plan_walk(params, self.robot, terrain)
+        self.plan_seconds = time.perf_counter() - started
+        self.online = online
+        self._t0: float | None = None
+        self._k = 0
+        self._preview: preview.OnlinePreview | None = None
+        self._forward: np.ndarray | None = None
+
+    def outputs(self) -> list[Variable]:
+        """The ``plan.*`` variables."""
+        return list(PLAN_VARIABLES)
+
+    def start(self, state: State) -> None:
+        """Start the walk at the current run time."""
+        self._t0 = state["time"]
+        self._k = 0
+        if self.online:
+            plan = self.plan
+            gains = preview.preview_gains(plan.dt, plan.com_height, self.params.preview)
+            self._preview = preview.OnlinePreview(gains, plan.zmp_ref[0])
+            if self.params.planner == "combined":
+                self._forward = plan.com[:, :2]
+
+    def step(self, state: State) -> None:
+        """Write this tick's leg references and plan variables."""
+        plan = self.plan
+        if self._t0 is None:
+            self.start(state)
+        k = min(int(round((state["time"] - self._t0) / plan.dt)), len(plan) - 1)
+        self._k = k
+        com = plan.com[k].copy()
+        joints = plan.joints[k]
+        if self._preview is not None:
+            ahead = min(k + self._preview.gains.n_preview, len(plan) - 1)
+            com[:2] = self._preview.step(plan.zmp_ref[ahead])[0]
+            if self._forward is not None:
+                com[:2] = cycloid.combine(self._forward[k : k + 1], com[None, :2], plan.pelvis_rpy[k : k + 1, 2])[0]
+            joints = self._solve(k, com)
+        values = np.concatenate([joints, plan.zmp_ref[k], com, plan.lfoot[k, :3], plan.rfoot[k, :3],
+                                 [float(plan.support[k])]])
+        state.values[self.write_index] = values
+
+    def _solve(self, k: int, com: np.ndarray) -> np.ndarray:
+        plan = self.plan
+        rot = rpy(*plan.pelvis_rpy[k : k + 1].T)
+        pelvis = com[None] - rot @ np.asarray(self.robot.com_offset)
+        return solve_legs(self.robot.legs, pelvis, rot, plan.lfoot[k : k + 1, :3], rot_z(plan.lfoot[k : k + 1, 3]),
+                          plan.rfoot[k : k + 1, :3], rot_z(plan.rfoot[k : k + 1, 3]),
+                          label=plan.step[k : k + 1], dt=plan.dt)[0]
+
+    def done(self) -> bool:
+        """True once the last sample of the plan has been written."""
+        return self._k >= len(self.plan) - 1
+
+    def metrics(self) -> dict[str, Any]:
+        """Planning figures for ``summary.json``."""
+        plan = self.plan
+        return {
+            "planner": self.params.planner,
+            "online": self.online,
+            "steps": plan.n_steps,
+            "samples": len(plan),
+            "duration_s": plan.duration,
+            "plan_seconds": self.plan_seconds,
+            "planned_distance_m": float(np.hypot(*(plan.com[-1, :2] - plan.com[0, :2]))),
+        }
