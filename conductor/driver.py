@@ -34,6 +34,11 @@ from conductor.state import State, Variable
 
 SafeMode = Literal["hold", "torque_off"]
 
+#: Slack on joint limits in :meth:`Driver.command` [rad]: simulators and encoders
+#: report a joint resting on its stop slightly beyond it, and holding that
+#: measured pose must not count as an out-of-limit command.
+LIMIT_TOLERANCE = 1e-3
+
 
 @dataclass
 class DriverContext:
@@ -79,8 +84,8 @@ class Driver(abc.ABC):
         """
         cmd = state.view("joint.*.cmd")
         if not hasattr(self, "_lower"):
-            self._lower = np.array([j.lower for j in self.platform.joints]) - 1e-9
-            self._upper = np.array([j.upper for j in self.platform.joints]) + 1e-9
+            self._lower = np.array([j.lower for j in self.platform.joints]) - LIMIT_TOLERANCE
+            self._upper = np.array([j.upper for j in self.platform.joints]) + LIMIT_TOLERANCE
         bad = ~np.isfinite(cmd) | (cmd < self._lower) | (cmd > self._upper)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])

@@ -26,6 +26,7 @@ class Truth:
             NaN when nothing touches the ground.
         foot_contact: (left, right) vertical contact force on each foot [N].
         foot_positions: sole centers (left, right) in the world [m], shape (2, 3).
+        foot_rotations: sole frame orientations (left, right) in the world, shape (2, 3, 3).
     """
 
     base_position: np.ndarray
@@ -34,6 +35,7 @@ class Truth:
     zmp: np.ndarray
     foot_contact: tuple[float, float]
     foot_positions: np.ndarray
+    foot_rotations: np.ndarray
 
 
 class PhysicsWorld(Protocol):
@@ -43,6 +45,8 @@ class PhysicsWorld(Protocol):
     timestep: float
     #: Simulated time since reset [s].
     time: float
+    #: Total mass of the simulated robot [kg].
+    mass: float
 
     def set_targets(self, positions: np.ndarray) -> None:
         """Joint position targets of the PD controllers [rad]."""
@@ -51,7 +55,8 @@ class PhysicsWorld(Protocol):
         """Per-joint torque enable; a disabled joint is limp (no PD torque)."""
 
     def advance(self, duration: float) -> None:
-        """Step physics for ``duration`` seconds (rounded to whole steps)."""
+        """Step physics for ``duration`` seconds (rounded to whole steps, the
+        remainder carried to the next call)."""
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measured (positions [rad], velocities [rad/s], actuator torques [N·m])."""
@@ -59,7 +64,9 @@ class PhysicsWorld(Protocol):
     def wrench(self, sensor: str) -> np.ndarray:
         """Six-axis F/T ``sensor`` reading (fx, fy, fz, mx, my, mz): the wrench the
         ground/environment exerts on the foot side, at the sensor origin, in the
-        sensor (foot) frame; fz > 0 when standing."""
+        sensor (foot) frame; fz > 0 when standing. Like a real sensor it carries
+        the weight of what hangs below it. The origin of a foot's sensor is
+        ``Foot.ft_height`` above the sole center, other sensors' at their link."""
 
     def imu(self, sensor: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(orientation quaternion w,x,y,z, angular rate [rad/s] in the body frame,
@@ -67,6 +74,10 @@ class PhysicsWorld(Protocol):
 
     def truth(self) -> Truth:
         """Ground truth of the current step."""
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Height [m] of the terrain surface under (x, y), found by a downward ray
+        that ignores the robot; NaN if the ray hits nothing."""
 
     def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
         """RGB uint8 image (height, width, 3) rendered headless from camera ``sensor``."""

@@ -1,0 +1,271 @@
+"""MuJoCo physics world: a platform's URDF standing in a terrain, PD-driven at physics rate.
+
+Model edits made with :class:`mujoco.MjSpec` before compiling:
+
+- a free joint on the root link (``platform.base_link``), spawned in the home pose
+  (:meth:`~conductor_drivers.sim.base_world.SimWorld.spawn_pose`);
+- per joint: a motor actuator (the PD torque is computed in Python each physics
+  step, :class:`~conductor_drivers.sim.gains.PdController`), the armature of
+  :mod:`~conductor_drivers.sim.gains` and the platform's torque limit;
+- sites at every sensor link and sole; force/torque sensors at F/T sites,
+  framequat/gyro/accelerometer at IMU sites, a camera at camera links;
+- the ground plane and the boxes of :func:`~conductor_drivers.sim.terrain.terrain_solids`
+  (geom group 2, with contact priority so the terrain's friction and contact
+  dimension apply).
+
+Fixed URDF links stay bodies (``fusestatic`` off), so an F/T site measures the
+wrench transmitted by the joint just above its link (for a foot: the weld of
+the sole plate to the ankle roll link), as a real sensor in that place would.
+The robot does not collide with itself (as in PyBullet without
+``URDF_USE_SELF_COLLISION``).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the import
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from conductor.platform import Platform, Sensor  # noqa: E402
+from conductor.world import World  # noqa: E402
+from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure  # noqa: E402
+from conductor_drivers.sim.frames import rpy_from_quat  # noqa: E402
+from conductor_drivers.sim.gains import JointGains  # noqa: E402
+from conductor_drivers.sim.terrain import terrain_solids  # noqa: E402
+from conductor_drivers.sim.world import Truth  # noqa: E402
+
+#: Geom group of the terrain (rendered, and the only group rays see).
+TERRAIN_GROUP = 2
+#: Largest camera image [px]; MuJoCo sizes its offscreen buffer at compile time.
+MAX_IMAGE_SIZE = (1280, 960)
+#: Camera frame in its link: looks along link +x with link +z up (MuJoCo cameras look along -z).
+CAMERA_XYAXES = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 1.0])
+#: Height a ground ray starts from [m].
+RAY_TOP = 50.0
+
+
+class MujocoWorld(SimWorld):
+    """A :class:`~conductor_drivers.sim.world.PhysicsWorld` simulated by MuJoCo.
+
+    Args:
+        platform: the robot (its URDF, joints, sensors, home pose).
+        world: terrain and gravity; ``None`` means flat ground.
+        physics_rate: physics steps per simulated second [Hz].
+        gains: joint PD gains; ``None`` takes the module rule of :mod:`.gains`.
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        world: World | None = None,
+        physics_rate: float = 1000.0,
+        gains: JointGains | None = None,
+    ):
+        super().__init__(platform, world, physics_rate, gains)
+        self.model = self._build().compile()
+        self.data = mujoco.MjData(self.model)
+        self._index()
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self.mass = float(self.model.body_subtreemass[self._root])
+        self.data.qpos[self._qadr] = self.pd.targets  # the free joint starts at the spawn pose
+        mujoco.mj_forward(self.model, self.data)
+
+    # -- model --------------------------------------------------------------
+
+    def _build(self) -> mujoco.MjSpec:
+        platform, terrain = self.platform, self.world.terrain
+        spec = mujoco.MjSpec.from_file(str(platform.urdf))
+        spec.compiler.fusestatic = False
+        spec.compiler.discardvisual = False  # would drop the floor's material (URDF visuals are parsed already)
+        spec.option.timestep = self.timestep
+        spec.option.gravity = [0.0, 0.0, -self.world.gravity]
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        spec.visual.global_.offwidth, spec.visual.global_.offheight = MAX_IMAGE_SIZE
+        root = self._body(spec, platform.base_link)
+        root.add_freejoint()
+        root.pos, root.quat = self.spawn_pose()
+        for geom in spec.geoms:  # robot geoms touch the terrain, never each other
+            if geom.contype or geom.conaffinity:
+                geom.contype, geom.conaffinity = 1, 0
+        for joint, armature, limit in zip(platform.joints, self.gains.armature, self.gains.torque_limit):
+            spec_joint = spec.joint(joint.name)
+            if spec_joint is None:
+                raise ValueError(f"URDF {platform.urdf} has no joint {joint.name!r} of platform {platform.name}")
+            spec_joint.armature = armature
+            spec_joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            spec_joint.actfrcrange = [-limit, limit]
+            spec.add_actuator(name=joint.name, target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        for sensor in platform.sensors:
+            self._add_sensor(spec, sensor)
+        for foot in self.feet:
+            self._body(spec, foot.link).add_site(name=f"sole_{foot.name}")
+        self._add_terrain(spec, terrain.friction)
+        return spec
+
+    def _body(self, spec: mujoco.MjSpec, link: str):
+        body = spec.body(link)
+        if body is None:
+            raise ValueError(f"URDF {self.platform.urdf} has no link {link!r} (platform {self.platform.name})")
+        return body
+
+    def _add_sensor(self, spec: mujoco.MjSpec, sensor: Sensor) -> None:
+        kind, name = sensor.kind, sensor.name
+        body = self._body(spec, sensor.link)
+        if kind == "camera":
+            quat = np.zeros(4)
+            xyz = CAMERA_XYAXES
+            mujoco.mju_mat2Quat(quat, np.column_stack([xyz[:3], xyz[3:], np.cross(xyz[:3], xyz[3:])]).ravel())
+            body.add_camera(name=name, quat=quat, fovy=CAMERA_FOVY)
+            return
+        body.add_site(name=name, pos=self.sensor_origin(sensor))
+        site = mujoco.mjtObj.mjOBJ_SITE
+        types = {
+            "ft": (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)),
+            "imu": (
+                ("quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT),
+                ("gyro", mujoco.mjtSensor.mjSENS_GYRO),
+                ("acc", mujoco.mjtSensor.mjSENS_ACCELEROMETER),
+            ),
+        }[kind]
+        for suffix, sensor_type in types:
+            spec.add_sensor(name=f"{name}_{suffix}", type=sensor_type, objtype=site, objname=name)
+
+    def _add_terrain(self, spec: mujoco.MjSpec, friction: float) -> None:
+        spec.add_texture(
+            name="floor", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            rgb1=[0.75, 0.75, 0.72], rgb2=[0.35, 0.38, 0.42], width=256, height=256,
+        )  # fmt: skip
+        material = spec.add_material(name="floor", texrepeat=[4.0, 4.0], texuniform=True)
+        textures = list(material.textures)
+        textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
+        material.textures = textures
+        # A zero-friction pyramid is degenerate: frictionless ground gets normal-only contacts.
+        condim = 3 if friction > 0.0 else 1
+        common = dict(
+            group=TERRAIN_GROUP, contype=0, conaffinity=1, priority=1, condim=condim, friction=[friction, 0.005, 0.0001]
+        )
+        world = spec.worldbody
+        world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.25], material="floor", **common)
+        for i, solid in enumerate(terrain_solids(self.world.terrain)):
+            world.add_geom(
+                name=f"terrain_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=solid.half_size, pos=solid.center,
+                quat=solid.quaternion_wxyz(), rgba=[0.55, 0.45, 0.35, 1.0], **common,
+            )  # fmt: skip
+        sun = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+        world.add_light(name="sun", type=sun, dir=[0.3, 0.2, -1.0], pos=[0, 0, 5], castshadow=False)
+
+    def _index(self) -> None:
+        m = self.model
+        joint_ids = [m.joint(j.name).id for j in self.platform.joints]
+        self._qadr = m.jnt_qposadr[joint_ids]
+        self._dadr = m.jnt_dofadr[joint_ids]
+        self._root = m.body(self.platform.base_link).id
+        self._sensor_adr = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
+        # Bodies of each foot: the subtree of the body carrying the foot's F/T site.
+        self._foot_of_body = np.full(m.nbody, -1)
+        for k, foot in enumerate(self.feet):
+            top = m.site_bodyid[m.site(foot.ft_sensor).id]
+            for b in range(m.nbody):
+                chain = b
+                while chain > 0 and chain != top:
+                    chain = m.body_parentid[chain]
+                if chain == top:
+                    self._foot_of_body[b] = k
+        self._soles = [m.site(f"sole_{foot.name}").id for foot in self.feet]
+
+    # -- PhysicsWorld --------------------------------------------------------
+
+    def _step(self, steps: int) -> None:
+        m, d, pd = self.model, self.data, self.pd
+        for _ in range(steps):
+            d.ctrl[:] = pd.torque(d.qpos[self._qadr], d.qvel[self._dadr])
+            mujoco.mj_step(m, d)
+        # mj_step leaves sensors and contacts at the state before its integration:
+        # recompute them so every reading describes the same (current) state.
+        mujoco.mj_forward(m, d)
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Measured (positions [rad], velocities [rad/s], actuator torques [N·m])."""
+        d = self.data
+        return d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy(), d.actuator_force.copy()
+
+    def _reading(self, name: str) -> np.ndarray:
+        adr, dim = self._sensor_adr[name]
+        return self.data.sensordata[adr : adr + dim]
+
+    def wrench(self, sensor: str) -> np.ndarray:
+        """Ground-reaction wrench (fx, fy, fz, mx, my, mz) at F/T ``sensor``, in its frame."""
+        self.sensor(sensor, "ft")
+        # MuJoCo reports what the child exerts on the parent; the foot side feels the opposite.
+        return -np.concatenate([self._reading(f"{sensor}_force"), self._reading(f"{sensor}_torque")])
+
+    def imu(self, sensor: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(quaternion w,x,y,z, body angular rate [rad/s], body proper acceleration [m/s²])."""
+        self.sensor(sensor, "imu")
+        return tuple(self._reading(f"{sensor}_{s}").copy() for s in ("quat", "gyro", "acc"))
+
+    def truth(self) -> Truth:
+        """Base pose, CoM, contact ZMP and per-foot contact force of the current step."""
+        m, d = self.model, self.data
+        points, normals, vertical = [], [], np.zeros(2)
+        force = np.zeros(6)
+        for i in range(d.ncon):
+            contact = d.contact[i]
+            body1, body2 = m.geom_bodyid[contact.geom[0]], m.geom_bodyid[contact.geom[1]]
+            if (body1 == 0) == (body2 == 0):
+                continue  # not a robot-terrain contact
+            mujoco.mj_contactForce(m, d, i, force)
+            # The normal points from geom 1 to geom 2; the force pushes geom 2 along it.
+            on_robot = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if body1 == 0 else -1.0)
+            points.append(contact.pos.copy())
+            normals.append(force[0])
+            foot = self._foot_of_body[body2 if body1 == 0 else body1]
+            if foot >= 0:
+                vertical[foot] += on_robot[2]
+        zmp = center_of_pressure(np.reshape(points, (-1, 3)), np.asarray(normals))
+        return Truth(
+            base_position=d.xpos[self._root].copy(),
+            base_rpy=rpy_from_quat(d.xquat[self._root]),
+            com=d.subtree_com[self._root].copy(),
+            zmp=zmp,
+            foot_contact=(float(vertical[0]), float(vertical[1])),
+            foot_positions=d.site_xpos[self._soles].copy(),
+            foot_rotations=d.site_xmat[self._soles].reshape(2, 3, 3).copy(),
+        )
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Terrain height [m] under (x, y) from a downward ray that sees terrain geoms only."""
+        groups = np.zeros(mujoco.mjNGROUP, dtype=np.uint8)
+        groups[TERRAIN_GROUP] = 1
+        hit = np.zeros(1, dtype=np.int32)
+        distance = mujoco.mj_ray(
+            self.model, self.data, np.array([x, y, RAY_TOP]), np.array([0.0, 0.0, -1.0]), groups, 1, -1, hit
+        )
+        return RAY_TOP - distance if distance >= 0.0 else float("nan")
+
+    def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
+        """RGB uint8 image (height, width, 3) from camera ``sensor``, rendered offscreen."""
+        self.sensor(sensor, "camera")
+        if width > MAX_IMAGE_SIZE[0] or height > MAX_IMAGE_SIZE[1]:
+            raise ValueError(f"camera image {width}x{height} exceeds the MuJoCo limit {MAX_IMAGE_SIZE}")
+        renderer = self._renderers.get((width, height))
+        if renderer is None:
+            try:
+                renderer = mujoco.Renderer(self.model, height=height, width=width)
+            except Exception as exc:  # the GL backend names itself in the message
+                raise RuntimeError(
+                    f"MuJoCo headless rendering failed (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}; "
+                    "set MUJOCO_GL=egl or osmesa before importing mujoco"
+                ) from exc
+            self._renderers[(width, height)] = renderer
+        renderer.update_scene(self.data, camera=sensor)
+        return renderer.render()
+
+    def close(self) -> None:
+        """Free the renderers (the model and data are freed with the object)."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()

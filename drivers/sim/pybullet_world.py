@@ -1,0 +1,337 @@
+"""PyBullet physics world: a platform's URDF standing in a terrain, one DIRECT client per world.
+
+Joint servos. PyBullet has no rotor inertia (armature), and an explicit PD on
+its lightest links (a head, a foot in the air) is unstable at 1 kHz. Each joint
+is therefore driven by Bullet's implicit motor constraint (``POSITION_CONTROL``,
+force = the joint's torque limit) whose per-step update
+``v⁺ = kp'·(target − q)/dt + (1 − kd')·v`` is given
+``kp' = kp·dt²/I`` and ``kd' = kd·dt/I``, with ``I`` the joint's inertia at the
+home pose plus the armature of :mod:`~conductor_drivers.sim.gains`. Moving
+freely, a joint then follows MuJoCo's armature-loaded PD step for step; under a
+load the constraint holds its target exactly (stiffer than the PD, which sags
+by load / kp) until the torque limit.
+
+F/T sensors read the reaction of the joint just above the sensor link (for a
+foot: the weld of the sole plate to the ankle roll link) with
+``enableJointForceTorqueSensor``, moved to the sensor origin and negated into
+the ground-reaction convention. The IMU differentiates the
+sensor link's velocity over the last physics step of each :meth:`advance`. The robot does not collide
+with itself. Links without ``<inertial>`` get zero mass (PyBullet would give
+them 1 kg).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+
+from conductor.platform import Platform
+from conductor.world import World
+from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
+from conductor_drivers.sim.frames import matrix_from_quat, rpy_from_quat, wxyz_from_xyzw
+from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.terrain import terrain_solids
+from conductor_drivers.sim.world import Truth
+
+#: Joint reaction wrenches in world axes, about the joint origin. Bullet keeps this
+#: flag process-wide, so every world sets the same value.
+JOINT_FEEDBACK_MODE = p.JOINT_FEEDBACK_IN_WORLD_SPACE | p.JOINT_FEEDBACK_IN_JOINT_FRAME
+#: Collision group bit that only terrain bodies carry (rays filter on it).
+TERRAIN_COLLISION_GROUP = 4
+#: Height a ground ray starts from [m].
+RAY_TOP = 50.0
+#: Camera clipping planes [m].
+CAMERA_NEAR, CAMERA_FAR = 0.01, 30.0
+
+
+class PybulletWorld(SimWorld):
+    """A :class:`~conductor_drivers.sim.world.PhysicsWorld` simulated by PyBullet.
+
+    Args:
+        platform: the robot (its URDF, joints, sensors, home pose).
+        world: terrain and gravity; ``None`` means flat ground.
+        physics_rate: physics steps per simulated second [Hz].
+        gains: joint PD gains; ``None`` takes the module rule of :mod:`.gains`.
+        solver_iterations: iterations of Bullet's constraint solver per step (its
+            default, 50). The joint servos are constraints too: fewer iterations
+            run faster (hubo2: 730 µs/step at 50, 455 at 20) but servo softer.
+    """
+
+    def __init__(
+        self,
+        platform: Platform,
+        world: World | None = None,
+        physics_rate: float = 1000.0,
+        gains: JointGains | None = None,
+        solver_iterations: int = 50,
+    ):
+        super().__init__(platform, world, physics_rate, gains)
+        self.solver_iterations = solver_iterations
+        self.client = p.connect(p.DIRECT)
+        try:
+            self._build()
+        except Exception:
+            p.disconnect(self.client)
+            raise
+        # IMU link → (velocity now, velocity one physics step earlier) [m/s], world frame.
+        self._velocity = {link: (self._link_velocity(link)[0], None) for link in self._imu_links}
+
+    # -- model --------------------------------------------------------------
+
+    def _call(self, fn, *args, **kwargs):
+        return fn(*args, physicsClientId=self.client, **kwargs)
+
+    def _build(self) -> None:
+        platform, terrain = self.platform, self.world.terrain
+        self._call(p.setGravity, 0.0, 0.0, -self.world.gravity)
+        self._call(p.setTimeStep, self.timestep)
+        self._call(
+            p.setPhysicsEngineParameter,
+            jointFeedbackMode=JOINT_FEEDBACK_MODE,
+            numSolverIterations=self.solver_iterations,
+        )
+        plane = self._call(p.loadURDF, f"{pybullet_data.getDataPath()}/plane.urdf", useFixedBase=True)
+        self._terrain = [plane] + [self._add_solid(s) for s in terrain_solids(terrain)]
+        for body in self._terrain:
+            self._call(p.changeDynamics, body, -1, lateralFriction=terrain.friction)
+            self._call(p.setCollisionFilterGroupMask, body, -1, 1 | TERRAIN_COLLISION_GROUP, -1)
+        position, (w, x, y, z) = self.spawn_pose()
+        self.robot = self._call(
+            p.loadURDF, str(platform.urdf), position.tolist(), [x, y, z, w], flags=p.URDF_USE_INERTIA_FROM_FILE
+        )
+        self._map_links()
+        for link in [-1] + list(range(self._call(p.getNumJoints, self.robot))):
+            # Contact friction is the product of both sides' coefficients: the terrain's rules.
+            self._call(p.changeDynamics, self.robot, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
+        for link in self._massless_links():
+            self._call(p.changeDynamics, self.robot, link, mass=0.0, localInertiaDiagonal=[0.0, 0.0, 0.0])
+        for joint, q in zip(self._joints, self.pd.targets):
+            self._call(p.resetJointState, self.robot, joint, q)
+        for sensor in platform.sensors_of("ft"):
+            self._call(p.enableJointForceTorqueSensor, self.robot, self._sensor_joint(sensor.link), True)
+        self._masses = np.array([self._call(p.getDynamicsInfo, self.robot, i)[0] for i in [-1] + self._all_links])
+        self.mass = float(self._masses.sum())
+        self._set_servo_gains()
+        self._apply_servos()
+
+    def _add_solid(self, solid) -> int:
+        half = solid.half_size.tolist()
+        shape = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
+        visual = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.45, 0.35, 1.0])
+        w, x, y, z = solid.quaternion_wxyz()
+        return self._call(
+            p.createMultiBody, 0.0, shape, visual, solid.center.tolist(), baseOrientation=[x, y, z, w]
+        )
+
+    def _map_links(self) -> None:
+        """Name lookups: joint indices in platform order, link indices by URDF link name."""
+        base = self._call(p.getBodyInfo, self.robot)[0].decode()
+        if base != self.platform.base_link:
+            raise ValueError(
+                f"URDF {self.platform.urdf} root link is {base!r}, platform says {self.platform.base_link!r}"
+            )
+        self._link = {base: -1}
+        self._parent: dict[int, int] = {}
+        self._fixed: set[int] = set()
+        joint_index = {}
+        for i in range(self._call(p.getNumJoints, self.robot)):
+            info = self._call(p.getJointInfo, self.robot, i)
+            self._link[info[12].decode()] = i
+            self._parent[i] = info[16]
+            joint_index[info[1].decode()] = i
+            if info[2] == p.JOINT_FIXED:
+                self._fixed.add(i)
+        self._all_links = list(self._parent)
+        missing = [j for j in self.platform.joint_names if j not in joint_index]
+        if missing:
+            raise ValueError(f"URDF {self.platform.urdf} lacks joints {missing} of platform {self.platform.name}")
+        self._joints = [joint_index[j] for j in self.platform.joint_names]
+        self._movable = [i for i in self._all_links if i not in self._fixed]
+        self._imu_links = [self._link_index(s.link) for s in self.platform.sensors_of("imu")]
+        self._soles = [self._link_index(f.link) for f in self.feet]
+        # Links of each foot: the subtree below its F/T sensor.
+        self._foot_of_link = {}
+        for k, foot in enumerate(self.feet):
+            top = self._sensor_joint(self.sensor(foot.ft_sensor, "ft").link)
+            for link in self._all_links:
+                chain = link
+                while chain >= 0 and chain != top:
+                    chain = self._parent[chain]
+                if chain == top:
+                    self._foot_of_link[link] = k
+
+    def _link_index(self, name: str) -> int:
+        if name not in self._link:
+            raise ValueError(f"URDF {self.platform.urdf} has no link {name!r} (platform {self.platform.name})")
+        return self._link[name]
+
+    def _sensor_joint(self, link_name: str) -> int:
+        """The joint just above ``link_name`` (PyBullet's joint i carries link i)."""
+        link = self._link_index(link_name)
+        if link < 0:
+            raise ValueError(f"F/T sensor on the root link {link_name!r} of {self.platform.urdf}: no joint to sense")
+        return link
+
+    def _massless_links(self) -> list[int]:
+        root = ET.parse(self.platform.urdf).getroot()
+        bare = {link.get("name") for link in root.iter("link") if link.find("inertial") is None}
+        return [self._link[name] for name in bare if name in self._link]
+
+    def _set_servo_gains(self) -> None:
+        """Motor-constraint gains reproducing the armature-loaded PD (see the module docstring)."""
+        home = [self._call(p.getJointState, self.robot, i)[0] for i in self._movable]
+        mass_matrix = np.array(self._call(p.calculateMassMatrix, self.robot, home))
+        diagonal = np.diag(mass_matrix)[6:]
+        inertia = np.array([diagonal[self._movable.index(j)] for j in self._joints]) + self.gains.armature
+        dt = self.timestep
+        self._position_gains = (self.gains.kp * dt * dt / inertia).tolist()
+        self._velocity_gains = (self.gains.kd * dt / inertia).tolist()
+
+    def _apply_servos(self) -> None:
+        forces = np.where(self.pd.enabled, self.gains.torque_limit, 0.0)
+        self._call(
+            p.setJointMotorControlArray, self.robot, self._joints, p.POSITION_CONTROL,
+            targetPositions=self.pd.targets.tolist(), targetVelocities=[0.0] * len(self._joints),
+            forces=forces.tolist(), positionGains=self._position_gains, velocityGains=self._velocity_gains,
+        )  # fmt: skip
+
+    # -- kinematics ---------------------------------------------------------
+
+    def _link_frame(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World position and (w, x, y, z) orientation of a URDF link frame."""
+        if link < 0:
+            com, orn = self._call(p.getBasePositionAndOrientation, self.robot)
+            local_pos, local_orn = self._call(p.getDynamicsInfo, self.robot, -1)[3:5]
+            inv_pos, inv_orn = p.invertTransform(local_pos, local_orn)
+            pos, orn = p.multiplyTransforms(com, orn, inv_pos, inv_orn)
+        else:
+            pos, orn = self._call(p.getLinkState, self.robot, link, computeForwardKinematics=True)[4:6]
+        return np.array(pos), wxyz_from_xyzw(orn)
+
+    def _link_velocity(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """World (linear velocity of the link frame origin, angular velocity) of a link."""
+        if link < 0:
+            com = np.array(self._call(p.getBasePositionAndOrientation, self.robot)[0])
+            linear, angular = (np.array(v) for v in self._call(p.getBaseVelocity, self.robot))
+        else:
+            state = self._call(
+                p.getLinkState, self.robot, link, computeLinkVelocity=True, computeForwardKinematics=True
+            )
+            com, linear, angular = np.array(state[0]), np.array(state[6]), np.array(state[7])
+        origin, _ = self._link_frame(link)
+        return linear + np.cross(angular, origin - com), angular
+
+    # -- PhysicsWorld --------------------------------------------------------
+
+    def set_targets(self, positions: np.ndarray) -> None:
+        """Joint position targets of the servos [rad]."""
+        super().set_targets(positions)
+        self._apply_servos()
+
+    def set_torque_enabled(self, enabled: np.ndarray) -> None:
+        """Per-joint torque enable; a disabled joint's motor gets zero force (limp)."""
+        super().set_torque_enabled(enabled)
+        self._apply_servos()
+
+    def _step(self, steps: int) -> None:
+        for _ in range(steps - 1):
+            self._call(p.stepSimulation)
+        if steps:
+            previous = {link: self._link_velocity(link)[0] for link in self._imu_links}
+            self._call(p.stepSimulation)
+            self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Measured (positions [rad], velocities [rad/s], motor torques [N·m])."""
+        states = self._call(p.getJointStates, self.robot, self._joints)
+        q, v, tau = (np.array([s[k] for s in states]) for k in (0, 1, 3))
+        tau[~self.pd.enabled] = 0.0  # a zero-force motor is not solved: Bullet keeps its last torque
+        return q, v, tau
+
+    def wrench(self, sensor: str) -> np.ndarray:
+        """Ground-reaction wrench (fx, fy, fz, mx, my, mz) at F/T ``sensor``, in its frame."""
+        spec = self.sensor(sensor, "ft")
+        joint = self._sensor_joint(spec.link)
+        _, _, reaction, motor = self._call(p.getJointState, self.robot, joint)
+        # With JOINT_FEEDBACK_MODE Bullet reports the wrench the parent applies to
+        # the child, at the joint origin, in world axes, without the motor's torque
+        # (its axis is given in the link's inertial frame).
+        link_pos, link_quat = self._link_frame(joint)
+        inertial_quat = self._call(p.getLinkState, self.robot, joint)[1]
+        axis = np.array(p.rotateVector(inertial_quat, self._call(p.getJointInfo, self.robot, joint)[13]))
+        rot = matrix_from_quat(link_quat)
+        origin = link_pos + rot @ self.sensor_origin(spec)
+        force = -np.array(reaction[:3])
+        torque = -(np.array(reaction[3:]) + motor * axis) + np.cross(link_pos - origin, force)
+        return np.concatenate([rot.T @ force, rot.T @ torque])
+
+    def imu(self, sensor: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(quaternion w,x,y,z, body angular rate [rad/s], body proper acceleration [m/s²])."""
+        link = self._link_index(self.sensor(sensor, "imu").link)
+        _, quat = self._link_frame(link)
+        rot = matrix_from_quat(quat)
+        _, angular = self._link_velocity(link)
+        now, before = self._velocity[link]
+        accel = (now - before) / self.timestep if before is not None else np.zeros(3)
+        proper = accel + np.array([0.0, 0.0, self.world.gravity])
+        return quat, rot.T @ angular, rot.T @ proper
+
+    def truth(self) -> Truth:
+        """Base pose, CoM, contact ZMP and per-foot contact force of the current step."""
+        points, normals, vertical = [], [], np.zeros(2)
+        for c in self._call(p.getContactPoints, bodyA=self.robot):
+            if c[2] not in self._terrain:
+                continue
+            normal_on_robot = np.array(c[7])  # points from the terrain (B) to the robot (A)
+            # Bullet's friction directions are those of the force on the terrain (B).
+            force = c[9] * normal_on_robot - c[10] * np.array(c[11]) - c[12] * np.array(c[13])
+            points.append(c[6])
+            normals.append(c[9])
+            foot = self._foot_of_link.get(c[3], -1)
+            if foot >= 0:
+                vertical[foot] += force[2]
+        base_pos, base_quat = self._link_frame(-1)
+        soles = [self._link_frame(link) for link in self._soles]
+        return Truth(
+            base_position=base_pos,
+            base_rpy=rpy_from_quat(base_quat),
+            com=self._com(),
+            zmp=center_of_pressure(np.reshape(points, (-1, 3)), np.asarray(normals)),
+            foot_contact=(float(vertical[0]), float(vertical[1])),
+            foot_positions=np.array([frame[0] for frame in soles]),
+            foot_rotations=np.array([matrix_from_quat(frame[1]) for frame in soles]),
+        )
+
+    def _com(self) -> np.ndarray:
+        base = self._call(p.getBasePositionAndOrientation, self.robot)[0]
+        states = self._call(p.getLinkStates, self.robot, self._all_links, computeForwardKinematics=True)
+        centers = np.array([base] + [s[0] for s in states])  # link inertial origins
+        return self._masses @ centers / self.mass
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Terrain height [m] under (x, y) from a downward ray that sees terrain bodies only."""
+        hit = self._call(
+            p.rayTestBatch, [[x, y, RAY_TOP]], [[x, y, -RAY_TOP]], collisionFilterMask=TERRAIN_COLLISION_GROUP
+        )[0]
+        return float(hit[3][2]) if hit[0] >= 0 else float("nan")
+
+    def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
+        """RGB uint8 image (height, width, 3) from the camera link, looking along its +x, +z up."""
+        link = self._link_index(self.sensor(sensor, "camera").link)
+        pos, quat = self._link_frame(link)
+        rot = matrix_from_quat(quat)
+        view = p.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
+        projection = p.computeProjectionMatrixFOV(CAMERA_FOVY, width / height, CAMERA_NEAR, CAMERA_FAR)
+        _, _, rgba, _, _ = self._call(
+            p.getCameraImage, width, height, view, projection, renderer=p.ER_TINY_RENDERER
+        )
+        return np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3].copy()
+
+    def close(self) -> None:
+        """Disconnect this world's PyBullet client."""
+        if self.client >= 0 and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = -1
