@@ -49,11 +49,13 @@ class LoopResult:
         ticks: ticks completed.
         sim_time: run time reached [s].
         reason: ``"duration"``, ``"done"`` or ``"max_duration"``.
+        rephased: wall-clock ticks that started over a period late and shifted the schedule.
     """
 
     ticks: int
     sim_time: float
     reason: str
+    rephased: int = 0
 
 
 class Progress:
@@ -118,4 +120,4 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
             reason = "done"
             break
     bar.update(tick * period, force=True)
-    return LoopResult(ticks=tick, sim_time=tick * period, reason=reason)
+    return LoopResult(ticks=tick, sim_time=tick * period, reason=reason, rephased=clock.rephased)

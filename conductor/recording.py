@@ -4,7 +4,8 @@ Rows are buffered in memory and flushed every ``flush_period`` seconds of run
 time. Each flush writes a *closed* Parquet file ``log/part-NNNNN.parquet`` (one
 column per variable, plus ``tick``), so a crash or an e-stop can lose at most
 the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
-flushes those too. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
+flushes those too. Files are written by a background thread, so a flush costs
+the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
 The same rows go to rerun as scalar series under ``state/<variable path>`` on
 the ``sim_time`` timeline.
 """
@@ -12,6 +13,8 @@ the ``sim_time`` timeline.
 from __future__ import annotations
 
 import fnmatch
+import queue
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +70,10 @@ class Recorder:
                 (i, entity_path(n)) for i, n in enumerate(schema.names)
                 if any(fnmatch.fnmatchcase(n, p) for p in config.include)
             ]
+        self._queue: queue.Queue = queue.Queue()
+        self._error: BaseException | None = None
+        self._writer = threading.Thread(target=self._write_loop, name="conductor-recorder", daemon=True)
+        self._writer.start()
 
     def add_points2d(self, entity: str, x: str, y: str) -> None:
         """Also log variables ``x`` and ``y`` as a moving 2D point ``entity`` (top views)."""
@@ -86,11 +93,21 @@ class Recorder:
             self.flush()
 
     def flush(self) -> None:
-        """Write buffered rows to a new Parquet part and to rerun."""
+        """Hand the buffered rows to the writer thread (a new Parquet part, rerun columns)."""
         n = self._count
         if n == 0:
             return
-        rows, ticks = self._rows[:n], self._ticks[:n]
+        self._queue.put((self._rows[:n].copy(), self._ticks[:n].copy()))
+        self._count = 0
+
+    def _write_loop(self) -> None:
+        while (item := self._queue.get()) is not None:
+            try:
+                self._write(*item)
+            except BaseException as exc:  # reported by close(); keep draining so close() cannot hang
+                self._error = self._error or exc
+
+    def _write(self, rows: np.ndarray, ticks: np.ndarray) -> None:
         if self.config.parquet:
             arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
             table = pa.Table.from_arrays(arrays, schema=self._arrow_schema)
@@ -106,13 +123,22 @@ class Recorder:
                 points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
                 rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
             self.rec.flush()
-        self.rows_written += n
-        self._count = 0
+        self.rows_written += len(rows)
 
     def close(self) -> None:
-        """Flush what is left and finish the ``.rrd`` (safe to call twice)."""
-        self.flush()
+        """Flush what is left, wait for the writer and finish the ``.rrd`` (safe to call twice).
+
+        Raises:
+            OSError (or whatever the writer hit): after everything writable was written.
+        """
+        if self._writer.is_alive():
+            self.flush()
+            self._queue.put(None)
+            self._writer.join()
         if self.rec is not None:
             self.rec.flush()
             self.rec.disconnect()
             self.rec = None
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error

@@ -130,7 +130,8 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
                           lockstep=driver.context.lockstep,
                           duration=ctx.duration, max_duration=config.loop.max_duration,
                           home_height=platform.home_base_height, progress=progress)
-        loop_info = {"ticks": result.ticks, "sim_time": result.sim_time, "end": result.reason}
+        loop_info = {"ticks": result.ticks, "sim_time": result.sim_time, "end": result.reason,
+                     "rephased_ticks": result.rephased}
         message = f"ran {result.sim_time:.2f} s ({result.reason})"
     except KeyboardInterrupt:
         outcome, message = "interrupted", "interrupted by the user"

@@ -28,6 +28,7 @@ class LockstepClock:
 
     def __init__(self, period: float):
         self.period = period
+        self.rephased = 0
 
     def wait(self, tick: int) -> float:
         """Lateness of tick ``tick`` [s] (always 0)."""
@@ -35,13 +36,20 @@ class LockstepClock:
 
 
 class WallClock:
-    """Real time: tick k is due at start + k·period; late ticks run at once (no catch-up burst)."""
+    """Real time: tick k is due at start + k·period.
+
+    A tick that starts more than one period late re-phases the schedule (later
+    ticks are due one period after it) instead of running the missed ticks in a
+    burst: a robot must never receive commands faster than the control rate.
+    :attr:`rephased` counts those events.
+    """
 
     lockstep = False
 
     def __init__(self, period: float):
         self.period = period
         self.start = time.perf_counter()
+        self.rephased = 0
 
     def wait(self, tick: int) -> float:
         """Sleep until tick ``tick`` is due; return how late it started [s]."""
@@ -51,7 +59,11 @@ class WallClock:
             time.sleep(due - now - 1e-4)
         while (now := time.perf_counter()) < due:  # spin the last 100 µs for precision
             pass
-        return now - due
+        late = now - due
+        if late > self.period:
+            self.start += late
+            self.rephased += 1
+        return late
 
 
 def timing_variables(stages: Sequence[str]) -> list[Variable]:

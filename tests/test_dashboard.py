@@ -184,7 +184,9 @@ def test_walking_dashboard_top_view(tmp_path):
 
 
 def test_lost_final_flush_shows_in_sample_counts(tmp_path, monkeypatch):
-    def close_without_flush(self):
+    def close_without_flush(self):  # let the writer finish the in-loop flushes, drop the rest
+        self._queue.put(None)
+        self._writer.join()
         self.rec.disconnect()
         self.rec = None
 
