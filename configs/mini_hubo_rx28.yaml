@@ -1,0 +1,31 @@
+# mini_hubo on its Dynamixel RX-28 servos (mini tier): protocol 1.0, 1 Mbps, return delay 0.
+# Only the driver section differs from configs/mini_hubo_mujoco.yaml, plus the rate: one
+# tick's bus traffic (22 READs, a BULK_READ of the ankle F/T and pelvis IMU nodes, one
+# SYNC_WRITE) is ≈5.9 ms of wire time, so 100 Hz leaves headroom on a USB adapter.
+#   Robot:    conductor run configs/mini_hubo_rx28.yaml scripts/stand.py
+#   Emulated: conductor emulate dynamixel --physics mujoco --platform mini_hubo --variant rx28 --clock realtime
+#             then add --set driver.options.port=/dev/pts/N (the path it prints); on a busy host
+#             also --set driver.options.latency_ms=50 (the emulator shares the CPU with the loop)
+platform: mini_hubo
+driver:
+  name: dynamixel
+  options:
+    port: /dev/ttyUSB0
+    variant: rx28
+    baud: 1000000
+    return_delay_us: 0
+    retries: 2
+    latency_ms: 5
+    calibration: ""
+loop:
+  rate: 100
+  clock: wall
+safety:
+  ramp_time: 0.5
+  safe_mode: hold
+record:
+  parquet: true
+  rerun: true
+world:
+  terrain:
+    kind: flat

@@ -1,0 +1,66 @@
+"""Building a physics-backed emulator of a platform's servo chain.
+
+The chain is the platform's servo table (ids, model, sensor nodes, optionally
+one robot's calibration) and the physics is the MuJoCo or PyBullet world of
+the virtual tier, so the mini tier's driver moves the same simulated robot.
+"""
+
+from __future__ import annotations
+
+from conductor.runtime import load_platform
+
+from .calibration import load_calibration
+from .emulator import DynamixelEmulator, EmulatorConfig
+from .hardware import hardware_of
+from .joint_map import JointMap
+from .physics_backend import PhysicsBackend
+
+
+def make_world(physics: str, platform, physics_rate: float, world=None):
+    """A ``"mujoco"`` or ``"pybullet"`` world of ``platform`` (flat ground unless ``world`` says otherwise)."""
+    if physics == "mujoco":
+        from conductor_drivers.sim.mujoco_world import MujocoWorld
+
+        return MujocoWorld(platform, world, physics_rate)
+    if physics == "pybullet":
+        from conductor_drivers.sim.pybullet_world import PybulletWorld
+
+        return PybulletWorld(platform, world, physics_rate)
+    raise ValueError(f"physics must be 'mujoco' or 'pybullet', got {physics!r}")
+
+
+def physics_emulator(
+    physics: str, platform_name: str, variant: str | None = None, calibration: str | None = None,
+    lockstep: bool = True, rate: float | None = None, physics_rate: float = 1000.0, baud: float = 1_000_000,
+    return_delay_us: float = 0.0, model_wire_time: bool = True, protocol: int | None = None, world=None,
+) -> DynamixelEmulator:  # fmt: skip
+    """An emulator (not started) whose servos and sensor nodes are a simulated ``platform_name``.
+
+    Args:
+        physics: ``"mujoco"`` or ``"pybullet"``.
+        platform_name: registered platform.
+        variant: servo table variant (default: the platform's first).
+        calibration: calibration YAML of the emulated robot, or None.
+        lockstep: advance one period per goal SYNC_WRITE (True) or with wall time.
+        rate: control rate of a lockstep tick [Hz] (default: the platform's).
+        physics_rate: physics steps per second [Hz].
+        baud: line rate [bit/s].
+        return_delay_us: Return Delay Time of every device [µs].
+        model_wire_time: False to answer at once.
+        protocol: override of the table's protocol version.
+        world: terrain (``conductor.world.World``), None for flat ground.
+    """
+    platform = load_platform(platform_name)
+    table = hardware_of(platform).table(variant)
+    robot = load_calibration(calibration) if calibration else None
+    if robot is not None and robot.platform != platform.name:
+        raise ValueError(f"{calibration}: calibration is for platform {robot.platform!r}, not {platform.name!r}")
+    joints = JointMap(platform, table, robot)
+    sim = make_world(physics, platform, physics_rate, world)
+    backend = PhysicsBackend(sim, joints, 1.0 / (rate or platform.control_rate), lockstep)
+    config = EmulatorConfig(
+        protocol=protocol or table.protocol, ids=tuple(int(i) for i in joints.ids), model=joints.model.model,
+        baud=baud, return_delay_us=return_delay_us, sensor_nodes={n.id: n.kind for n in table.sensor_nodes},
+        model_wire_time=model_wire_time,
+    )  # fmt: skip
+    return DynamixelEmulator(config, backend)

@@ -1,0 +1,96 @@
+"""Pytest fixtures for the Dynamixel emulator and bus.
+
+Import the fixtures into a test module (``from dynamixel_fixtures import
+emulator, bus_for``) or list this module in ``pytest_plugins``. Every emulator
+is stopped at teardown and must not have failed on any packet.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import EntryPoint
+from typing import Callable
+
+import pytest
+
+from conductor import registry
+from conductor_drivers.dynamixel.backends import ServoBackend
+from conductor_drivers.dynamixel.bus import DynamixelBus
+from conductor_drivers.dynamixel.emulator import DynamixelEmulator, EmulatorConfig
+from conductor_drivers.dynamixel.physics_setup import physics_emulator
+from conductor_drivers.dynamixel.port import Port, open_serial
+from conductor_drivers.dynamixel.timing import BusTiming
+
+#: Allowance per transaction in tests: the machine is shared, threads get descheduled.
+TEST_LATENCY = 0.05
+
+
+@pytest.fixture
+def emulator() -> Callable[..., DynamixelEmulator]:
+    """Factory: ``emulator(protocol=2, ids=(1, 2), backend=..., **config)`` → a started emulator."""
+    started: list[DynamixelEmulator] = []
+
+    def make(backend: ServoBackend | None = None, **config) -> DynamixelEmulator:
+        emu = DynamixelEmulator(EmulatorConfig(**config), backend=backend)
+        emu.start()
+        started.append(emu)
+        return emu
+
+    yield make
+    for emu in started:
+        emu.stop()
+    for emu in started:
+        assert not emu.failures, f"emulator {emu.port} failed: {emu.failures!r}"
+
+
+@pytest.fixture
+def bus_for() -> Callable[..., DynamixelBus]:
+    """Factory: ``bus_for(emu, retries=2, latency=TEST_LATENCY)`` → a bus on the emulator's port."""
+    opened = []
+
+    def make(emu: DynamixelEmulator, retries: int = 2, latency: float = TEST_LATENCY, **bus) -> DynamixelBus:
+        cfg = emu.config
+        ser = open_serial(emu.port, cfg.baud)
+        opened.append(ser)
+        timing = BusTiming(cfg.baud, return_delay=cfg.return_delay_us * 1e-6, latency=latency)
+        return DynamixelBus(Port(ser), cfg.protocol, timing, retries=retries, **bus)
+
+    yield make
+    for ser in opened:
+        ser.close()
+
+
+@pytest.fixture
+def dynamixel_registered(monkeypatch):
+    """The ``dynamixel`` driver entry point, added for the test if the installed metadata lacks it."""
+    original = registry.available
+    if "dynamixel" in original("driver"):
+        return
+
+    def available(kind):
+        found = original(kind)
+        if kind == "driver":
+            found["dynamixel"] = EntryPoint(
+                "dynamixel", "conductor_drivers.dynamixel.driver:DynamixelDriver", "conductor.drivers"
+            )
+        return found
+
+    monkeypatch.setattr(registry, "available", available)
+
+
+@pytest.fixture
+def physics_chain():
+    """Factory of started lockstep MuJoCo-backed emulators of Mini-Hubo (100 Hz ticks); stopped at teardown."""
+    started = []
+
+    def make(variant: str = "rx28", **kw):
+        emu = physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=100.0,
+                               model_wire_time=False, **kw)  # fmt: skip
+        emu.start()
+        started.append(emu)
+        return emu
+
+    yield make
+    for emu in started:
+        emu.stop()
+    for emu in started:
+        assert not emu.failures, f"emulator failed: {emu.failures!r}"

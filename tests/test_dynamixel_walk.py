@@ -1,0 +1,40 @@
+"""Acceptance: the walking script walks Mini-Hubo 20 steps on the Dynamixel config, as on the virtual tier.
+
+Both runs use the same script, parameters, rate and MuJoCo physics; the mini
+tier's run goes through the real driver, the wire protocol and the emulated
+servo chain (RX-28, protocol 1.0), so quantization to servo units and the bus
+sensor nodes are in the loop. The figures must match the virtual tier's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from dynamixel_fixtures import dynamixel_registered, physics_chain  # noqa: F401  (fixtures)
+
+from conductor.config import load_config
+from conductor.runtime import run
+
+ROOT = Path(__file__).resolve().parents[1]
+RATE = 100.0  # the Dynamixel config's rate (protocol 1.0 wire time, see configs/mini_hubo_rx28.yaml)
+COMMON = ["record.rerun=false", "script.steps=20", f"loop.rate={RATE}", "loop.clock=lockstep"]
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("dynamixel_registered")
+def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_path):  # noqa: F811
+    virtual = run(load_config(ROOT / "configs" / "mini_hubo_mujoco.yaml", COMMON), ROOT / "scripts" / "walk.py",
+                  tmp_path / "virtual")  # fmt: skip
+    assert virtual.ok, virtual.message
+    emu = physics_chain("rx28")
+    overrides = COMMON + [f"driver.options.port={emu.port}", "driver.options.latency_ms=50"]
+    mini = run(load_config(ROOT / "configs" / "mini_hubo_rx28.yaml", overrides), ROOT / "scripts" / "walk.py",
+               tmp_path / "mini")  # fmt: skip
+    assert mini.ok, mini.message
+    v, m = virtual.summary["script"], mini.summary["script"]
+    assert m["completed"] and not m["fell"] and m["steps"] >= 20
+    assert m["com_error_rms_m"] <= max(0.02, 1.25 * v["com_error_rms_m"])
+    assert m["zmp_inside_pct"] >= v["zmp_inside_pct"] - 5.0
+    assert abs(m["distance_m"] - m["planned_distance_m"]) < 0.1 * m["planned_distance_m"]
+    assert emu.backend.world.truth().base_position[0] > 0.8 * m["planned_distance_m"]  # it really walked
