@@ -37,6 +37,11 @@ POWER_BOARD_BNO = 0x0E
 #: A sensor board's number is its sensor number plus this offset (BNO = SBNO + 0x2F).
 SENSOR_BNO_OFFSET = 0x2F
 
+#: Motor torque constant [N·m/A] Conductor assumes for every joint motor, so that
+#: joint torque = current · MOTOR_TORQUE_CONSTANT · gear ratio. Not in the reference
+#: facts: 36.9 mN·m/A is the order of the Maxon EC brushless motors Hubo uses.
+MOTOR_TORQUE_CONSTANT = 0.0369
+
 
 @dataclass(frozen=True)
 class JointChannel:
@@ -69,9 +74,14 @@ class JointChannel:
             raise ValueError(f"joint {self.joint}: gearing and encoder resolution must be positive")
 
     @property
+    def gear_ratio(self) -> float:
+        """Motor turns per joint turn: (driven / drive) · harmonic."""
+        return self.driven / self.drive * self.harmonic
+
+    @property
     def counts_per_rad(self) -> float:
         """Encoder counts per joint radian (always positive)."""
-        return self.driven / self.drive * self.harmonic * self.encoder / (2.0 * math.pi)
+        return self.gear_ratio * self.encoder / (2.0 * math.pi)
 
     def to_counts(self, rad: float) -> int:
         """Joint angle [rad] to the nearest encoder count."""

@@ -10,6 +10,10 @@ from pathlib import Path
 
 import pytest
 
+# Headless rendering for every test, whichever test imports mujoco first (the
+# renderer backend is fixed at import; without a screen only EGL works here).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN_SRC = Path(__file__).parent / "plugin_example"
 

@@ -1,0 +1,294 @@
+"""``hubo_can``: Hubo2+ and DRC-Hubo motor boards on two CAN buses.
+
+One control cycle::
+
+    write()  reference frame(s) to every motor board              0x10 + BNO
+    read()   encoder request to every board (5-channel: 2 parts)   0x01 [BNO, 0x03]
+             F/T request per F/T board, IMU request                0x02 [SBNO, ...]
+             status request to one board per bus every ``status_divider`` cycles, round robin
+             current request to each board every ``current_divider`` cycles
+             then one wait for all replies of the cycle
+
+Slow polls are staggered (board ``i`` is due when ``(cycle + i) % divider == 0``)
+so every cycle carries about the same number of frames.
+
+Bring-up (:mod:`.bringup`): :meth:`HuboCanDriver.configure` initializes every
+board and checks it answers; :meth:`HuboCanDriver.activate` homes the boards
+that are not homed (option ``home``), sends the measured pose as reference and
+turns every controller on. :meth:`HuboCanDriver.safe_state` turns every
+controller off (``torque_off``; later cycles send the measured pose as
+reference, as hubo-ach's compliant mode did) or keeps sending the last
+measured pose (``hold``); later commands are ignored.
+
+Faults raise :class:`~conductor.errors.DriverError` naming board, bus and
+joints in the cycle whose replies show them (see :mod:`.poll`): a missing
+reply, a garbled frame, a status error flag or a controller that switched
+itself off, an encoder jump, a bus-off error frame or a failed send. Status is
+polled round robin, so a status flag shows within ``boards on the bus ·
+status_divider`` cycles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from conductor.driver import Driver, DriverContext
+from conductor.errors import DriverError, SafetyError
+from conductor.platform import Platform
+from conductor.state import State
+from conductor_drivers.hubo_can import bringup, commands
+from conductor_drivers.hubo_can.bus_io import BusIO
+from conductor_drivers.hubo_can.frame import Frame
+from conductor_drivers.hubo_can.poll import Poller
+from conductor_drivers.hubo_can.state_map import BoardMap, board_maps, reference_frames
+from conductor_drivers.hubo_can.tables import board_table
+from conductor_drivers.hubo_can.transport import open_buses
+from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT
+
+
+@dataclass
+class HuboCanOptions:
+    """``driver.options`` of the ``hubo_can`` driver.
+
+    Attributes:
+        interface: ``socketcan``, ``virtual`` (emulator in the same process) or
+            ``remote`` (emulator in another process; channels ``ws://127.0.0.1:PORT/``).
+        channels: bus 0 (lower body) and bus 1 (upper body).
+        reply_timeout: longest wait for a cycle's replies, wall clock [s].
+        lockstep_reply_timeout: the same when the loop runs in lockstep [s].
+        bringup_timeout: longest wait for initialize and controller-on [s].
+        home: home the boards that do not report "homed" in :meth:`HuboCanDriver.activate`.
+        home_timeout: longest homing search [s].
+        encoder_divider: encoders of the boards on bus 0 / bus 1 are read every
+            this many cycles (references still go out every cycle).
+        current_divider: each board's currents are read every this many cycles.
+        status_divider: one status request per bus every this many cycles, round robin.
+        ft_divider: each F/T board is read every this many cycles.
+        imu_divider: the IMU is read every this many cycles.
+        max_joint_step: largest credible encoder change in one cycle [rad].
+        torque_constant: motor torque constant for ``joint.*.tau`` [N·m/A].
+    """
+
+    interface: Literal["socketcan", "virtual", "remote"] = "socketcan"
+    channels: list[str] = field(default_factory=lambda: ["can0", "can1"])
+    reply_timeout: float = field(default=0.004, metadata={"min": 0.0002, "max": 1.0})
+    lockstep_reply_timeout: float = field(default=2.0, metadata={"min": 0.001, "max": 30.0})
+    bringup_timeout: float = field(default=1.0, metadata={"min": 0.001, "max": 60.0})
+    home: bool = True
+    home_timeout: float = field(default=30.0, metadata={"min": 0.01, "max": 300.0})
+    encoder_divider: list[int] = field(default_factory=lambda: [1, 1], metadata={"min": 1, "max": 100})
+    current_divider: int = field(default=20, metadata={"min": 1, "max": 1000})
+    status_divider: int = field(default=1, metadata={"min": 1, "max": 1000})
+    ft_divider: int = field(default=1, metadata={"min": 1, "max": 100})
+    imu_divider: int = field(default=1, metadata={"min": 1, "max": 100})
+    max_joint_step: float = field(default=0.35, metadata={"min": 0.001, "max": 10.0})
+    torque_constant: float = field(default=MOTOR_TORQUE_CONSTANT, metadata={"min": 1e-5, "max": 10.0})
+
+    def __post_init__(self) -> None:
+        if len(self.channels) != 2:
+            raise ValueError(f"channels: need bus 0 and bus 1, got {self.channels}")
+        if len(self.encoder_divider) != 2:
+            raise ValueError(f"encoder_divider: need bus 0 and bus 1, got {self.encoder_divider}")
+
+
+class HuboCanDriver(Driver):
+    """The ``hubo_can`` driver (see the module docstring)."""
+
+    name: ClassVar[str] = "hubo_can"
+    Options: ClassVar[type] = HuboCanOptions
+
+    def __init__(self, platform: Platform, options: HuboCanOptions, context: DriverContext):
+        super().__init__(platform, options, context)
+        try:
+            self.table = board_table(platform)
+            self.maps: list[BoardMap] = board_maps(platform, self.table)
+            self.ft = [self.table.sensor(s.name) for s in platform.sensors_of("ft")]
+            self.imu = [self.table.sensor(s.name) for s in platform.sensors_of("imu")]
+        except (KeyError, ValueError) as exc:
+            raise DriverError(f"hubo_can: {exc}") from exc
+        self.lower = np.array([j.lower for j in platform.joints])
+        self.upper = np.array([j.upper for j in platform.joints])
+        self.io: BusIO | None = None
+        self.poller: Poller | None = None
+        self.cycle = 0
+        self.active = False
+        self.latched = False
+        self.hold_pose: np.ndarray | None = None
+        self.safe_state_error: str | None = None
+        self._status_next = [0, 0]
+        self._on_bus = [[bm for bm in self.maps if bm.board.bus == b] for b in (0, 1)]
+        self._final_metrics: dict[str, Any] = {}
+
+    @property
+    def timeout(self) -> float:
+        """Reply deadline of one exchange [s]."""
+        return self.options.lockstep_reply_timeout if self.context.lockstep else self.options.reply_timeout
+
+    # -- lifecycle -------------------------------------------------------------------
+
+    def configure(self) -> None:
+        """Open both buses, initialize every board, read encoders, sensors and currents; nothing moves."""
+        opts = self.options
+        try:
+            buses = open_buses(opts.interface, opts.channels)
+        except Exception as exc:  # python-can raises interface-specific errors (CanError, OSError, ...)
+            raise DriverError(f"hubo_can: cannot open {opts.interface} buses {opts.channels}: {exc}") from exc
+        self.io = BusIO(self.table, buses, opts.channels)
+        self.poller = Poller(self.io, self.maps, self.context.period, opts.max_joint_step, opts.torque_constant)
+        bringup.initialize(self.io, self.table, self.maps, self.ft + self.imu, opts.bringup_timeout)
+        self.poller.exchange(timeout=max(self.timeout, opts.bringup_timeout), ft=self.ft, imu=self.imu,
+                             currents=self.maps)
+
+    def activate(self) -> None:
+        """Home (option ``home``), send the measured pose as reference, turn every controller on.
+
+        On a fault every controller is switched off again before the error is raised.
+        """
+        poller = self._require_poller()
+        opts = self.options
+        timeout = max(self.timeout, opts.bringup_timeout)
+        try:
+            if opts.home:
+                bringup.home(poller, self.maps, timeout, opts.home_timeout)
+            poller.exchange(timeout=timeout)
+            self._send_references(poller.readings.pos)
+            bringup.controllers_on(poller, self.maps, timeout, opts.bringup_timeout)
+            poller.exchange(timeout=timeout, currents=self.maps)
+        except DriverError:  # the loop only makes an active driver safe: switch off what was switched on
+            for bm in self.maps:
+                self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
+            raise
+        self.active = True
+        self.cycle = 0
+        self.io.reset_counts()  # the frame budget counts control cycles only
+
+    def read(self, state: State) -> None:
+        """Poll encoders, sensors, a few statuses and the due currents; fill the measured variables."""
+        poller = self._require_poller()
+        opts = self.options
+        if self.cycle > 0:
+            self.io.end_cycle()
+        k = self.cycle
+        encoders = [bm for b in (0, 1) for bm in _due(self._on_bus[b], k, opts.encoder_divider[b])]
+        poller.exchange(timeout=self.timeout, encoders=encoders, ft=_due(self.ft, k, opts.ft_divider),
+                        imu=_due(self.imu, k, opts.imu_divider), currents=_due(self.maps, k, opts.current_divider),
+                        status=self._status_boards(k), running=self.active and not self.latched, velocity=True)
+        self.cycle += 1
+        r = poller.readings
+        state.assign("joint.*.pos", r.pos)
+        state.assign("joint.*.vel", r.vel)
+        state.assign("joint.*.tau", r.tau)
+        for pattern, values in r.sensors.items():
+            state.assign(pattern, values)
+
+    def write(self, state: State) -> None:
+        """Send ``joint.*.cmd`` as references; after :meth:`safe_state` the safe-state pose instead.
+
+        Raises:
+            SafetyError: a command is NaN, infinite or outside its joint's limits;
+                nothing is sent.
+        """
+        poller = self._require_poller()
+        if self.latched:  # hold: the held pose; torque off: follow the limp joints (hubo-ach compliant mode)
+            pose = self.hold_pose if self.context.safe_mode == "hold" else poller.readings.pos
+            if pose is not None and np.all(np.isfinite(pose)):
+                self._send_references(pose)
+            return
+        cmd = state.view("joint.*.cmd")
+        bad = ~np.isfinite(cmd) | (cmd < self.lower - 1e-9) | (cmd > self.upper + 1e-9)
+        if bad.any():
+            joints = [f"{n}={v:g}" for n, v, b in zip(self.platform.joint_names, cmd, bad) if b]
+            raise SafetyError(f"hubo_can: joint.*.cmd not finite or outside the limits: {', '.join(joints)}; "
+                              "nothing was sent")
+        self._send_references(cmd)
+
+    def safe_state(self) -> None:
+        """``torque_off``: every controller off; ``hold``: the last measured pose. Never raises."""
+        if self.poller is None:
+            return
+        self.latched = True
+        try:
+            if self.context.safe_mode == "torque_off":
+                for bm in self.maps:
+                    self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
+                return
+            pos = self.poller.readings.pos
+            if self.hold_pose is None and np.all(np.isfinite(pos)):
+                self.hold_pose = np.clip(pos, self.lower, self.upper)
+            if self.hold_pose is not None:
+                for bm in self.maps:
+                    for frame in reference_frames(bm, self.hold_pose):
+                        self._send_quietly(bm.board.bus, frame)
+        except Exception as exc:  # noqa: BLE001 - an e-stop must not raise; reported in metrics()
+            self.safe_state_error = f"{type(exc).__name__}: {exc}"
+
+    def close(self) -> None:
+        """Stop the bus threads and close both buses."""
+        if self.io is not None:
+            self._final_metrics = self.metrics()
+            self.io.close()
+            self.io = None
+            self.poller = None
+
+    def metrics(self) -> dict[str, Any]:
+        """Per-bus load and frame budget per control cycle, reply latency, timeouts, error frames."""
+        if self.io is None:
+            return self._final_metrics
+        io, poller = self.io, self.poller
+        buses = []
+        for bus, (meter, categories) in enumerate(zip(io.meters, io.categories)):
+            summary = meter.summary(self.context.period)
+            summary["channel"] = self.options.channels[bus]
+            cycles = max(meter.cycles, 1)
+            summary["frames_per_cycle_by_kind"] = {k: round(v / cycles, 3) for k, v in sorted(categories.items())}
+            buses.append(summary)
+        return {
+            "buses": buses,
+            "cycles": self.cycle,
+            "max_reply_latency_s": poller.max_latency,
+            "timeouts": poller.timeouts,
+            "error_frames": io.error_frames,
+            "unexpected_frames": io.unexpected,
+            "torque_constant_n_m_per_a": self.options.torque_constant,
+            "safe_state_error": self.safe_state_error,
+        }
+
+    # -- helpers -------------------------------------------------------------------
+
+    def _require_poller(self) -> Poller:
+        if self.poller is None:
+            raise DriverError("hubo_can: used before configure() or after close()")
+        return self.poller
+
+    def _send_quietly(self, bus: int, frame: Frame) -> None:
+        try:
+            self.io.send(bus, frame, "safe_state")
+        except DriverError as exc:
+            self.safe_state_error = str(exc)
+
+    def _send_references(self, rad: np.ndarray) -> None:
+        for bm in self.maps:
+            try:
+                frames = reference_frames(bm, rad)
+            except ValueError as exc:
+                raise DriverError(f"hubo_can: reference for {bm.board.name} (joints {bm.joint_names}): {exc}") from exc
+            for frame in frames:
+                self.io.send(bm.board.bus, frame, "reference")
+
+    def _status_boards(self, cycle: int) -> list[BoardMap]:
+        if cycle % self.options.status_divider:
+            return []
+        picked = []
+        for bus, on_bus in enumerate(self._on_bus):
+            if on_bus:
+                picked.append(on_bus[self._status_next[bus] % len(on_bus)])
+                self._status_next[bus] += 1
+        return picked
+
+
+def _due(items: list, cycle: int, divider: int) -> list:
+    """The items due this cycle when each is read every ``divider`` cycles, staggered."""
+    return [item for i, item in enumerate(items) if (cycle + i) % divider == 0]

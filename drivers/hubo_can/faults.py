@@ -1,0 +1,74 @@
+"""Faults the emulator can inject, and their one-line text form for the CLI.
+
+Text form ``KIND:TARGET[:ARG]``:
+
+- ``silent:JMC3``: the board stops replying (it still obeys commands).
+- ``garble:JMC3``: the board's replies arrive truncated, with random bytes.
+- ``encoder_jump:JMC3:0:100000``: channel 0 reads 100000 counts off from now on.
+- ``status:JMC3:0:jam``: channel 0 reports the JAM error flag (any
+  :data:`~conductor_drivers.hubo_can.status.ERROR_FLAGS` name, e.g. ``big_error``).
+- ``bus_off:0``: bus 0 goes bus-off: one error frame, then no traffic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from conductor_drivers.hubo_can.status import ERROR_FLAGS
+
+FaultKind = Literal["silent", "garble", "encoder_jump", "status", "bus_off"]
+KINDS = ("silent", "garble", "encoder_jump", "status", "bus_off")
+#: Aliases accepted for status flags in the text form.
+FLAG_ALIASES = {"jam": "jam", "big": "big_error", "enc": "encoder_error", "pwm": "pwm_saturated"}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault.
+
+    Attributes:
+        kind: see the module docstring.
+        board: board name (all kinds but ``bus_off``).
+        bus: bus index (``bus_off`` only).
+        channel: motor channel (``encoder_jump``, ``status``).
+        counts: encoder offset (``encoder_jump``).
+        flag: :class:`~conductor_drivers.hubo_can.status.MotorStatus` error field (``status``).
+    """
+
+    kind: FaultKind
+    board: str | None = None
+    bus: int | None = None
+    channel: int = 0
+    counts: int = 0
+    flag: str = "jam"
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown fault kind {self.kind!r} (known: {', '.join(KINDS)})")
+        if self.kind == "bus_off":
+            if self.bus not in (0, 1):
+                raise ValueError(f"bus_off fault needs bus 0 or 1, got {self.bus}")
+        elif not self.board:
+            raise ValueError(f"{self.kind} fault needs a board name")
+        if self.kind == "status" and self.flag not in ERROR_FLAGS:
+            raise ValueError(f"status fault flag {self.flag!r} is not one of {', '.join(ERROR_FLAGS)}")
+
+
+def parse_fault(text: str) -> Fault:
+    """Parse the text form (see the module docstring); ``ValueError`` names the bad part."""
+    parts = text.split(":")
+    kind = parts[0]
+    try:
+        if kind == "bus_off" and len(parts) == 2:
+            return Fault("bus_off", bus=int(parts[1]))
+        if kind in ("silent", "garble") and len(parts) == 2:
+            return Fault(kind, board=parts[1])
+        if kind == "encoder_jump" and len(parts) == 4:
+            return Fault(kind, board=parts[1], channel=int(parts[2]), counts=int(parts[3]))
+        if kind == "status" and len(parts) == 4:
+            return Fault(kind, board=parts[1], channel=int(parts[2]), flag=FLAG_ALIASES.get(parts[3], parts[3]))
+    except ValueError as exc:
+        raise ValueError(f"fault {text!r}: {exc}") from None
+    raise ValueError(f"fault {text!r}: expected silent:BOARD, garble:BOARD, encoder_jump:BOARD:CH:COUNTS, "
+                     "status:BOARD:CH:FLAG or bus_off:BUS")

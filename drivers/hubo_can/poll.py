@@ -1,0 +1,195 @@
+"""One request/reply exchange of the driver: what to ask, and what the answers mean.
+
+:meth:`Poller.exchange` sends every request of the exchange, waits once for
+all replies, then checks them in this order and raises
+:class:`~conductor.errors.DriverError` on the first fault, naming the board,
+its bus and joints:
+
+1. a reply that did not arrive before the deadline,
+2. (garbled frames are rejected while collecting, see :class:`~.bus_io.BusIO`),
+3. a status error flag, or a controller that is off while it should run,
+4. an encoder step larger than ``max_joint_step`` per cycle since the joint's last reading.
+
+Decoded values land in :class:`Readings`.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from conductor.errors import DriverError
+from conductor_drivers.hubo_can import commands
+from conductor_drivers.hubo_can.bus_io import BusIO, ReplyKey
+from conductor_drivers.hubo_can.codec import PARTS_5CH, encoder_parts
+from conductor_drivers.hubo_can.state_map import BoardMap, ft_values, imu_values
+from conductor_drivers.hubo_can.status import MotorStatus
+from conductor_platforms.hubo_can_boards import SensorBoard
+
+
+@dataclass
+class Readings:
+    """The latest measured values, platform joint order.
+
+    Attributes:
+        pos: joint positions [rad].
+        vel: joint velocities from successive cycles [rad/s].
+        tau: joint torque magnitudes from the last current reply [N·m].
+        counts: raw encoder counts by (board, channel).
+        sensors: state-variable pattern (``ft.lfoot.*``) → values.
+        status: board → per-channel status of its last status reply.
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    tau: np.ndarray
+    counts: dict[tuple[str, int], int] = field(default_factory=dict)
+    sensors: dict[str, np.ndarray] = field(default_factory=dict)
+    status: dict[str, list[MotorStatus]] = field(default_factory=dict)
+
+
+class Poller:
+    """Requests, collects and checks the replies of the driver's boards.
+
+    Args:
+        io: the buses.
+        maps: motor boards with their joints.
+        period: control period, for velocities [s].
+        max_joint_step: largest credible encoder change per cycle [rad].
+        torque_constant: motor torque constant [N·m/A].
+    """
+
+    def __init__(self, io: BusIO, maps: list[BoardMap], period: float, max_joint_step: float,
+                 torque_constant: float):
+        self.io, self.maps = io, maps
+        self.period = period
+        self.max_joint_step = max_joint_step
+        self.torque_constant = torque_constant
+        n = sum(len(bm.joints) for bm in maps)
+        self.readings = Readings(np.full(n, np.nan), np.zeros(n), np.full(n, np.nan))
+        self.age = np.zeros(n)  # control cycles since each joint's last encoder reading
+        self.timeouts = 0
+        self.max_latency = 0.0
+
+    def exchange(self, *, timeout: float, encoders: Sequence[BoardMap] | None = None,
+                 ft: Sequence[SensorBoard] = (), imu: Sequence[SensorBoard] = (), currents: Sequence[BoardMap] = (),
+                 status: Sequence[BoardMap] = (), running: bool = False, velocity: bool = False) -> None:
+        """Send the requests, collect, check and decode (see the module docstring).
+
+        Args:
+            timeout: deadline for all replies [s].
+            encoders: boards whose encoders to read; None = every board.
+            ft: F/T boards to read.
+            imu: IMU boards to read.
+            currents: boards whose currents to read.
+            status: boards whose status to read.
+            running: the controllers must be on (checked on the status replies).
+            velocity: one control period passed since the last exchange: update
+                velocities (over the cycles since each joint's last reading) and
+                check encoder jumps.
+        """
+        io = self.io
+        io.drain()
+        expected: set[ReplyKey] = set()
+        for bm in self.maps if encoders is None else encoders:
+            parts = encoder_parts(bm.board)
+            for part in range(parts):
+                io.send(bm.board.bus, commands.encoder_request(bm.board.bno, part if parts > 1 else None), "encoder")
+                expected.add(("encoder", bm.board.name, PARTS_5CH[part][0] if parts > 1 else 0))
+        for s in ft:
+            io.send(s.bus, commands.ft_request(s.sbno), "ft")
+            expected.add(("ft", s.sensor, 0))
+        for s in imu:
+            io.send(s.bus, commands.imu_request(s.sbno), "imu")
+            expected.add(("imu", s.sensor, 0))
+        for bm in status:
+            io.send(bm.board.bus, commands.status_request(bm.board.bno), "status")
+            expected.add(("status", bm.board.name, 0))
+        for bm in currents:
+            io.send(bm.board.bus, commands.current_request(bm.board.bno), "current")
+            expected.add(("current", bm.board.name, 0))
+        result = io.collect(expected, timeout)
+        self.max_latency = max(self.max_latency, result.latency)
+        if result.missing:
+            self.timeouts += 1
+            raise DriverError(self._missing_message(result.missing, timeout))
+        self._decode(result.replies, ft, imu, running, velocity)
+
+    def _missing_message(self, missing: set[ReplyKey], timeout: float) -> str:
+        by_source: dict[str, list[str]] = defaultdict(list)
+        for kind, source, _ in sorted(missing):
+            by_source[source].append(kind)
+        parts = []
+        for source, kinds in by_source.items():
+            bm = next((b for b in self.maps if b.board.name == source), None)
+            where = (f"{source} (bus {bm.board.bus}, joints {bm.joint_names})" if bm
+                     else f"sensor board {source}")
+            parts.append(f"{where}: no {'/'.join(sorted(set(kinds)))} reply")
+        return f"hubo_can: within {timeout * 1e3:.1f} ms, " + "; ".join(parts)
+
+    def _decode(self, replies: dict, ft: list[SensorBoard], imu: list[SensorBoard], running: bool,
+                velocity: bool) -> None:
+        r = self.readings
+        for bm in self.maps:
+            name = bm.board.name
+            status = replies.get(("status", name, 0))
+            if status is not None:
+                self._check_status(bm, status.value, running)
+                r.status[name] = status.value
+            current = replies.get(("current", name, 0))
+            if current is not None:
+                for joint, index in bm.joints:
+                    r.tau[index] = current.value.amps[joint.channel] * self.torque_constant * joint.gear_ratio
+        new_pos = r.pos.copy()
+        updated = np.zeros(len(new_pos), dtype=bool)
+        for bm in self.maps:
+            counts = {}
+            for key, reply in replies.items():
+                if key[0] == "encoder" and key[1] == bm.board.name:
+                    first, values = reply.value
+                    counts.update({first + i: v for i, v in enumerate(values)})
+            for joint, index in bm.joints:
+                if joint.channel in counts:
+                    r.counts[(bm.board.name, joint.channel)] = counts[joint.channel]
+                    new_pos[index] = joint.to_rad(counts[joint.channel])
+                    updated[index] = True
+        if velocity:
+            self.age += 1
+            step = new_pos - r.pos
+            jumped = updated & (np.abs(step) > self.max_joint_step * self.age)
+            if np.any(jumped):
+                raise DriverError(self._jump_message(step, jumped))
+            r.vel = np.where(updated, step / (self.age * self.period), r.vel)
+            self.age[updated] = 0
+        r.pos = new_pos
+        for s in ft:
+            reply = replies.get(("ft", s.sensor, 0))
+            if reply is not None:
+                r.sensors[f"ft.{s.sensor}.*"] = ft_values(reply.value, s)
+        for s in imu:
+            reply = replies.get(("imu", s.sensor, 0))
+            if reply is not None:
+                r.sensors[f"imu.{s.sensor}.*"] = imu_values(reply.value, s)
+
+    def _check_status(self, bm: BoardMap, motors: list[MotorStatus], running: bool) -> None:
+        for joint, _ in bm.joints:
+            motor = motors[joint.channel]
+            if motor.errors:
+                raise DriverError(f"hubo_can: board {bm.board.name} (bus {bm.board.bus}) channel {joint.channel} "
+                                  f"reports {' '.join(motor.errors)}: joint {joint.joint} "
+                                  f"(board joints {bm.joint_names})")
+            if running and not motor.controller_on:
+                raise DriverError(f"hubo_can: board {bm.board.name} (bus {bm.board.bus}) switched its controller "
+                                  f"off: joint {joint.joint} (board joints {bm.joint_names})")
+
+    def _jump_message(self, step: np.ndarray, jumped: np.ndarray) -> str:
+        parts = []
+        for bm in self.maps:
+            for joint, index in bm.joints:
+                if jumped[index]:
+                    parts.append(f"{bm.board.name} (bus {bm.board.bus}) channel {joint.channel}, joint {joint.joint}: "
+                                 f"{step[index]:+.3f} rad")
+        return (f"hubo_can: encoder jump larger than {self.max_joint_step} rad in one cycle: " + "; ".join(parts))

@@ -1,0 +1,130 @@
+"""python-can buses for the Hubo driver and emulator, and the loopback hub between processes.
+
+Three routes (see ``environment-notes.md``):
+
+- ``virtual``: python-can's in-process bus; frames are shared by channel name.
+  Open one bus object per emulated bus: each send is copied to every other
+  bus object on the channel.
+- ``socketcan``: Linux SocketCAN (``can0``/``can1`` or ``vcan0``/``vcan1``);
+  needs a kernel with AF_CAN (:func:`socketcan_available` says why not).
+- ``remote``: python-can-remote over a websocket on 127.0.0.1. The emulator
+  process runs a :class:`RemoteHub` that serves each of its virtual buses on a
+  loopback port; the driver opens ``ws://127.0.0.1:PORT/`` per bus.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+from typing import Literal, Sequence
+from urllib.parse import urlparse
+
+import can
+
+Interface = Literal["virtual", "socketcan", "remote"]
+INTERFACES = ("virtual", "socketcan", "remote")
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def open_bus(interface: str, channel: str) -> can.BusABC:
+    """Open one bus of the ``virtual``, ``socketcan`` or ``remote`` route.
+
+    Raises:
+        ValueError: unknown interface, or a remote address that is not loopback.
+        can.CanError: the interface could not be opened (the message says why).
+    """
+    if interface == "virtual":
+        return can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    if interface == "socketcan":
+        return can.Bus(interface="socketcan", channel=channel, fd=False)
+    if interface == "remote":
+        url = channel if "://" in channel else f"ws://{channel}"
+        host = urlparse(url).hostname
+        if host not in LOOPBACK_HOSTS:
+            raise ValueError(f"remote CAN address {channel!r}: only loopback hosts {LOOPBACK_HOSTS} are allowed")
+        bus = can.Bus(interface="remote", channel=url)
+        bus.socket.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)  # no Nagle delay on small frames
+        return bus
+    raise ValueError(f"unknown CAN interface {interface!r} (known: {', '.join(INTERFACES)})")
+
+
+def open_buses(interface: str, channels: Sequence[str]) -> list[can.BusABC]:
+    """Open one bus per channel; closes the ones already open if a later one fails."""
+    buses: list[can.BusABC] = []
+    try:
+        for channel in channels:
+            buses.append(open_bus(interface, channel))
+    except BaseException:
+        for bus in buses:
+            bus.shutdown()
+        raise
+    return buses
+
+
+def socketcan_available(channel: str = "vcan0") -> tuple[bool, str]:
+    """Whether a raw CAN socket can be bound to ``channel``, and if not, why."""
+    family = getattr(socket, "AF_CAN", None)
+    if family is None:
+        return False, "this Python has no socket.AF_CAN"
+    try:
+        sock = socket.socket(family, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError as exc:
+        return False, f"the kernel has no AF_CAN (SocketCAN): {exc}"
+    with sock:
+        try:
+            sock.bind((channel,))
+        except OSError as exc:
+            return False, f"no CAN interface {channel!r} (e.g. `ip link add dev {channel} type vcan`): {exc}"
+    return True, f"SocketCAN interface {channel} is up"
+
+
+class RemoteHub:
+    """Serves virtual channels to other processes with python-can-remote, on 127.0.0.1 only.
+
+    Args:
+        channels: virtual channel names, one server each.
+        ports: TCP port per channel; 0 picks a free port.
+    """
+
+    HOST = "127.0.0.1"
+
+    def __init__(self, channels: Sequence[str], ports: Sequence[int] | None = None):
+        from can_remote.server import RemoteServer
+
+        ports = list(ports) if ports is not None else [0] * len(channels)
+        if len(ports) != len(channels):
+            raise ValueError(f"{len(channels)} channels but {len(ports)} ports")
+        self.channels = list(channels)
+        self._servers = []
+        try:
+            for channel, port in zip(channels, ports):
+                self._servers.append(RemoteServer(self.HOST, port, channel=channel, interface="virtual"))
+        except BaseException:
+            self.close()
+            raise
+        self._threads: list[threading.Thread] = []
+
+    @property
+    def urls(self) -> list[str]:
+        """``ws://127.0.0.1:PORT/`` of each channel, for :func:`open_bus` with ``remote``."""
+        return [f"ws://{self.HOST}:{server.server_port}/" for server in self._servers]
+
+    def start(self) -> "RemoteHub":
+        """Serve in background threads."""
+        for server in self._servers:
+            thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1},
+                                      name="hubo-can-remote-hub", daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        return self
+
+    def close(self) -> None:
+        """Stop serving and release the ports."""
+        for server in self._servers:
+            if self._threads:
+                server.shutdown()
+            server.server_close()
+        for thread in self._threads:
+            thread.join(timeout=2.0)
+        self._threads.clear()
+        self._servers.clear()

@@ -1,0 +1,43 @@
+"""The core driver-contract suite on the hubo_can driver against the emulated boards."""
+
+from __future__ import annotations
+
+import contextlib
+
+import pytest
+from driver_contract import CHECKS, DriverCase
+from hubo_can_fixtures import running_emulator
+
+from conductor.driver import DriverContext
+from conductor.runtime import load_platform
+from conductor.world import World
+from conductor_drivers.hubo_can.emulator_cli import make_backend
+from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
+
+
+def hubo_can_case(platform_name: str, physics: str = "none") -> DriverCase:
+    """The hubo_can driver on the in-process emulator, lockstep, 5 ms; joints first-order or physics."""
+
+    @contextlib.contextmanager
+    def make(safe_mode: str):
+        platform = load_platform(platform_name)
+        backend = make_backend(platform, physics, World(), 1000.0)
+        try:
+            with running_emulator(platform_name, backend=backend) as robot:
+                context = DriverContext(period=0.005, lockstep=True, safe_mode=safe_mode)
+                options = HuboCanOptions(interface="virtual", channels=robot.channels)
+                yield HuboCanDriver(robot.platform, options, context)
+        finally:
+            getattr(backend, "close", lambda: None)()
+
+    return DriverCase(id=f"hubo_can-{platform_name}-{physics}", make=make)
+
+
+CASES = [hubo_can_case("drc_hubo"), hubo_can_case("hubo2"), hubo_can_case("drc_hubo", "mujoco"),
+         hubo_can_case("hubo2", "pybullet")]
+
+
+@pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__.removeprefix("check_"))
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.id)
+def test_hubo_can_contract(case, check):
+    check(case)
