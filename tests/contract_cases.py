@@ -1,4 +1,4 @@
-"""Driver cases for the contract suite; each driver family adds its own here."""
+"""Every driver's cases for the one contract suite (``tests/test_driver_contract.py``)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from conductor.driver import DriverContext
 from conductor.runtime import load_platform
 from conductor.world import World
 from driver_contract import DriverCase
+from dynamixel_cases import CASES as DYNAMIXEL_CASES
+from hubo_can_cases import CASES as HUBO_CAN_CASES
 
 
 def sim_case(driver_name: str, platform_name: str) -> DriverCase:
@@ -23,4 +25,5 @@ def sim_case(driver_name: str, platform_name: str) -> DriverCase:
     return DriverCase(id=f"{driver_name}-{platform_name}", make=make)
 
 
-CASES = [sim_case(d, p) for d in ("mujoco", "pybullet") for p in ("mini_hubo", "drc_hubo")]
+SIM_CASES = [sim_case(d, p) for d in ("mujoco", "pybullet") for p in ("mini_hubo", "drc_hubo")]
+CASES = SIM_CASES + DYNAMIXEL_CASES + HUBO_CAN_CASES

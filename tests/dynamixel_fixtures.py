@@ -7,12 +7,10 @@ is stopped at teardown and must not have failed on any packet.
 
 from __future__ import annotations
 
-from importlib.metadata import EntryPoint
 from typing import Callable
 
 import pytest
 
-from conductor import registry
 from conductor_drivers.dynamixel.backends import ServoBackend
 from conductor_drivers.dynamixel.bus import DynamixelBus
 from conductor_drivers.dynamixel.emulator import DynamixelEmulator, EmulatorConfig
@@ -57,24 +55,6 @@ def bus_for() -> Callable[..., DynamixelBus]:
     yield make
     for ser in opened:
         ser.close()
-
-
-@pytest.fixture
-def dynamixel_registered(monkeypatch):
-    """The ``dynamixel`` driver entry point, added for the test if the installed metadata lacks it."""
-    original = registry.available
-    if "dynamixel" in original("driver"):
-        return
-
-    def available(kind):
-        found = original(kind)
-        if kind == "driver":
-            found["dynamixel"] = EntryPoint(
-                "dynamixel", "conductor_drivers.dynamixel.driver:DynamixelDriver", "conductor.drivers"
-            )
-        return found
-
-    monkeypatch.setattr(registry, "available", available)
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from dynamixel_fixtures import dynamixel_registered, physics_chain  # noqa: F401  (fixtures)
+from dynamixel_fixtures import physics_chain  # noqa: F401  (fixture)
 
 from conductor.config import load_config
 from conductor.driver import DriverContext
@@ -20,7 +20,6 @@ from conductor.runtime import load_platform, run
 from conductor.state import Schema, State
 from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
 
-pytestmark = pytest.mark.usefixtures("dynamixel_registered")
 ROOT = Path(__file__).resolve().parents[1]
 STAND = ROOT / "scripts" / "stand.py"
 CALIBRATION = ROOT / "platforms" / "calibration" / "mini_hubo_example.yaml"

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from dynamixel_fixtures import dynamixel_registered, physics_chain  # noqa: F401  (fixtures)
+from dynamixel_fixtures import physics_chain  # noqa: F401  (fixture)
 
 from conductor.config import load_config
 from conductor.runtime import run
@@ -22,7 +22,6 @@ COMMON = ["record.rerun=false", "script.steps=20", f"loop.rate={RATE}", "loop.cl
 
 
 @pytest.mark.slow
-@pytest.mark.usefixtures("dynamixel_registered")
 def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_path):  # noqa: F811
     virtual = run(load_config(ROOT / "configs" / "mini_hubo_mujoco.yaml", COMMON), ROOT / "scripts" / "walk.py",
                   tmp_path / "virtual")  # fmt: skip

@@ -14,7 +14,6 @@ from __future__ import annotations
 import re
 import threading
 import time
-from importlib.metadata import EntryPoint
 
 import numpy as np
 import pandas as pd
@@ -22,7 +21,6 @@ import pytest
 from hubo_can_fixtures import running_emulator, settle
 from test_hubo_can_driver import driven
 
-from conductor import registry
 from conductor.config import DriverConfig, LoopConfig, RecordConfig, RunConfig, SafetyConfig
 from conductor.errors import DriverError
 from conductor.runtime import run
@@ -92,12 +90,7 @@ def build(ctx):
 """
 
 
-def test_run_ends_in_driver_fault_with_recording_intact(tmp_path, monkeypatch):
-    # until setup.cfg lists the driver, register its entry point for this test
-    ep = EntryPoint("hubo_can", "conductor_drivers.hubo_can.driver:HuboCanDriver", "conductor.drivers")
-    original = registry.available
-    monkeypatch.setattr(registry, "available",
-                        lambda kind: {**original(kind), "hubo_can": ep} if kind == "driver" else original(kind))
+def test_run_ends_in_driver_fault_with_recording_intact(tmp_path):
     script = tmp_path / "idle.py"
     script.write_text(IDLE)
     with running_emulator("drc_hubo") as robot:

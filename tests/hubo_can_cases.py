@@ -1,11 +1,10 @@
-"""The core driver-contract suite on the hubo_can driver against the emulated boards."""
+"""Driver-contract cases of the hubo_can driver against the emulated boards (first-order or physics)."""
 
 from __future__ import annotations
 
 import contextlib
 
-import pytest
-from driver_contract import CHECKS, DriverCase
+from driver_contract import DriverCase
 from hubo_can_fixtures import running_emulator
 
 from conductor.driver import DriverContext
@@ -35,9 +34,3 @@ def hubo_can_case(platform_name: str, physics: str = "none") -> DriverCase:
 
 CASES = [hubo_can_case("drc_hubo"), hubo_can_case("hubo2"), hubo_can_case("drc_hubo", "mujoco"),
          hubo_can_case("hubo2", "pybullet")]
-
-
-@pytest.mark.parametrize("check", CHECKS, ids=lambda c: c.__name__.removeprefix("check_"))
-@pytest.mark.parametrize("case", CASES, ids=lambda c: c.id)
-def test_hubo_can_contract(case, check):
-    check(case)
