@@ -11,6 +11,7 @@ speed limits are *inferred*. See ``docs/platforms.md``.
 """
 
 from conductor_platforms.description import Limits
+from conductor_platforms.hubo_can_boards import DRC_HUBO
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
 
 SPEED = 4.0  # [rad/s], inferred
@@ -76,4 +77,5 @@ SPEC = HumanoidSpec(
 )
 
 #: The DRC-Hubo platform.
-PLATFORM = make_platform(SPEC, "DRC-Hubo, 27 DOF on CAN, 48 kg", bend=0.3, wrist_ft=True)
+PLATFORM = make_platform(SPEC, "DRC-Hubo, 27 DOF on CAN, 48 kg", bend=0.3, wrist_ft=True,
+                         hardware={"hubo_can": DRC_HUBO})

@@ -12,6 +12,7 @@ others and all speed limits are *inferred*. See ``docs/platforms.md``.
 """
 
 from conductor_platforms.description import Limits
+from conductor_platforms.hubo_can_boards import HUBO2
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
 
 SPEED = 4.0  # [rad/s], inferred for every joint but the fingers
@@ -83,4 +84,4 @@ SPEC = HumanoidSpec(
 )
 
 #: The Hubo2+ platform.
-PLATFORM = make_platform(SPEC, "Hubo2+, 38 DOF on CAN, 42 kg", bend=0.3, wrist_ft=True)
+PLATFORM = make_platform(SPEC, "Hubo2+, 38 DOF on CAN, 42 kg", bend=0.3, wrist_ft=True, hardware={"hubo_can": HUBO2})

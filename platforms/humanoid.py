@@ -323,7 +323,8 @@ def home_pose(spec: HumanoidSpec, bend: float) -> tuple[dict[str, float], float]
     return home, leg.hip_z + (leg.thigh + leg.shin) * math.cos(bend) + leg.ankle_z
 
 
-def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: bool) -> Platform:
+def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: bool,
+                  hardware: dict | None = None) -> Platform:
     """The :class:`Platform` of ``spec``: joints and limits read off the robot description.
 
     Args:
@@ -331,6 +332,7 @@ def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: b
         description: one line for ``conductor platforms``.
         bend: home-pose hip pitch magnitude [rad] (see :func:`home_pose`).
         wrist_ft: whether the hands carry F/T sensors ``lwrist``/``rwrist``.
+        hardware: tier tables (``"dynamixel"``, ``"hubo_can"``) for ``Platform.hardware``.
     """
     robot = build_robot(spec)
     joints = tuple(
@@ -353,4 +355,5 @@ def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: b
         mass=robot.mass,
         home=home,
         home_base_height=height,
+        hardware=dict(hardware or {}),
     )

@@ -9,12 +9,12 @@ plus brackets and the battery in the torso) scaled to the thesis total of
 0.167 s/60° ≈ 6.3 rad/s). Position limits are *inferred* ranges inside the
 RX-28's 300° travel. See ``docs/platforms.md``.
 
-``hardware`` is empty: the Dynamixel servo table (``mini_hubo_servos.py``,
-written by the Dynamixel driver) is wired in by the lead.
+``hardware["dynamixel"]`` is the servo table of ``mini_hubo_servos.py``.
 """
 
 from conductor_platforms.description import Limits
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
+from conductor_platforms.mini_hubo_servos import DYNAMIXEL
 
 STALL = 2.8  # RX-28 stall torque [N·m]
 SPEED = 5.0  # [rad/s], inferred
@@ -75,5 +75,6 @@ SPEC = HumanoidSpec(
 
 #: The Mini-Hubo platform.
 PLATFORM = make_platform(
-    SPEC, "Mini-Hubo, 22 Dynamixel RX-28 servos, 3.0 kg", bend=0.35, wrist_ft=False
+    SPEC, "Mini-Hubo, 22 Dynamixel RX-28 servos, 3.0 kg", bend=0.35, wrist_ft=False,
+    hardware={"dynamixel": DYNAMIXEL},
 )

@@ -16,7 +16,7 @@ joint limits to it (the RX-28 covers 300°).
 
 from __future__ import annotations
 
-from conductor_drivers.dynamixel.hardware import DynamixelHardware, SensorNodeSpec, ServoSpec, ServoTable
+from conductor_platforms.dynamixel_tables import DynamixelHardware, SensorNodeSpec, ServoSpec, ServoTable
 
 #: (joint, id, zero angle on the RX-28 scale [deg], direction), from mini-hubo-ach.
 JOINTS = (

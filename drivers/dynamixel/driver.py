@@ -28,7 +28,7 @@ from conductor.state import State
 from .bus import BusStats, DynamixelBus
 from .calibration import load_calibration
 from .errors import DynamixelError
-from .hardware import ServoTable, hardware_of
+from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 from .joint_map import JointMap
 from .models import RETURN_DELAY_UNIT
 from .port import Port, open_serial

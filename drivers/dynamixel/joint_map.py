@@ -16,7 +16,7 @@ from conductor.platform import Platform
 
 from .calibration import Calibration
 from .control_table import ControlTable
-from .hardware import ServoTable
+from conductor_platforms.dynamixel_tables import ServoTable
 from .models import servo_model
 
 

@@ -11,7 +11,7 @@ from conductor.runtime import load_platform
 
 from .calibration import load_calibration
 from .emulator import DynamixelEmulator, EmulatorConfig
-from .hardware import hardware_of
+from conductor_platforms.dynamixel_tables import hardware_of
 from .joint_map import JointMap
 from .physics_backend import PhysicsBackend
 

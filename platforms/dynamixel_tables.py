@@ -1,6 +1,7 @@
-"""The Dynamixel table a platform declares: which servo drives which joint.
+"""Dynamixel servo tables a platform declares: which servo drives which joint.
 
-A platform puts a :class:`DynamixelHardware` under ``hardware["dynamixel"]``.
+A platform puts a :class:`DynamixelHardware` under ``hardware["dynamixel"]``
+(the Dynamixel driver in ``conductor_drivers.dynamixel`` reads it).
 It holds one :class:`ServoTable` per build variant (e.g. RX-28 on protocol
 1.0, XM430 on protocol 2.0); each lists per joint the servo id, the
 direction (+1 when joint and servo angles grow together) and the zero offset
@@ -10,7 +11,6 @@ plain data with no I/O so platform declarations can import it cheaply.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import Literal
 
@@ -24,7 +24,7 @@ class ServoSpec:
         id: bus id.
         direction: +1 or -1; joint angle = direction × (servo angle − zero angle).
         zero: raw servo position at joint angle 0.
-        model: control table name (see :mod:`.models`).
+        model: control table name (see ``conductor_drivers.dynamixel.models``).
     """
 
     joint: str
@@ -40,7 +40,7 @@ class ServoSpec:
 
 @dataclass(frozen=True)
 class SensorNodeSpec:
-    """A sensor node on the bus (see :mod:`.sensor_node`).
+    """A sensor node on the bus (see ``conductor_drivers.dynamixel.sensor_node``).
 
     Attributes:
         id: bus id.
@@ -105,16 +105,12 @@ class DynamixelHardware:
 
 
 def hardware_of(platform) -> DynamixelHardware:
-    """``platform.hardware["dynamixel"]``, or the ``conductor_platforms.<name>_servos.DYNAMIXEL`` table.
+    """``platform.hardware["dynamixel"]``.
 
     Raises:
         KeyError: the platform declares no Dynamixel table; the message names it.
     """
-    table = platform.hardware.get("dynamixel")
-    if table is not None:
-        return table
     try:
-        module = importlib.import_module(f"conductor_platforms.{platform.name}_servos")
-    except ModuleNotFoundError:
+        return platform.hardware["dynamixel"]
+    except KeyError:
         raise KeyError(f"platform {platform.name} has no Dynamixel servo table (hardware['dynamixel'])") from None
-    return module.DYNAMIXEL
