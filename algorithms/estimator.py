@@ -23,39 +23,13 @@ import numpy as np
 from conductor.algorithm import Algorithm
 from conductor.errors import StateError
 from conductor.model import RobotModel
+from conductor.rotations import quat_multiply, quat_to_matrix, yaw_of
 from conductor.platform import Platform
 from conductor.state import State, Variable
 from conductor_algorithms.zmp import combined_zmp
 
 GRAVITY = 9.81
 SIDES = ("left", "right")
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])  # fmt: skip
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a ⊗ b`` of quaternions (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])  # fmt: skip
-
-
-def yaw_of(r: np.ndarray) -> float:
-    """Heading of a rotation: the angle of its x axis in the ground plane [rad]."""
-    return float(np.arctan2(r[1, 0], r[0, 0]))
 
 
 class StateEstimator(Algorithm):

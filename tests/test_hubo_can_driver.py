@@ -19,7 +19,7 @@ from conductor_drivers.hubo_can.busload import frame_bits
 from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
 from conductor_drivers.hubo_can.emu_backend import FirstOrderBackend
 from conductor_drivers.hubo_can.faults import Fault
-from conductor_drivers.sim.frames import matrix_from_quat, rpy_from_quat
+from conductor.rotations import quat_to_matrix, rpy_from_quat
 
 PERIOD = 0.005
 
@@ -160,7 +160,7 @@ def test_imu_mapping():
         w = [state[f"imu.pelvis.w{a}"] for a in "xyz"]
         assert w == pytest.approx([0.2, -0.1, 0.0], abs=math.radians(0.01))  # z rate is not measured
         acc = np.array([state[f"imu.pelvis.a{a}"] for a in "xyz"])
-        np.testing.assert_allclose(acc, matrix_from_quat(q).T @ [0.0, 0.0, 9.81], atol=1e-9)
+        np.testing.assert_allclose(acc, quat_to_matrix(q).T @ [0.0, 0.0, 9.81], atol=1e-9)
 
 
 def test_frame_budget_and_bus_load_match_the_emulator():

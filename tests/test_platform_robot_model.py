@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from scipy.spatial.transform import Rotation
+
 from conductor.model import RobotModel
 from conductor_platforms.drc_hubo import PLATFORM as DRC
 from conductor_platforms.hubo2 import PLATFORM as HUBO2
@@ -14,12 +16,8 @@ from conductor_platforms.mini_hubo import PLATFORM as MINI
 
 
 def quat_rot(q):
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])  # fmt: skip
+    """Rotation matrix of a (w, x, y, z) quaternion, from scipy: an oracle independent of ours."""
+    return Rotation.from_quat(q, scalar_first=True).as_matrix()
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conductor.world import Box, Stairs, Terrain, World
-from conductor_drivers.sim.frames import rpy_from_quat
+from conductor.rotations import rpy_from_quat
 from test_sim_worlds import PLATFORMS, SIMULATORS
 
 pytestmark = pytest.mark.skipif("mini_hubo" not in PLATFORMS, reason="platform mini_hubo is not present")

@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from conductor.platform import Platform, Sensor  # noqa: E402
 from conductor.world import World  # noqa: E402
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure  # noqa: E402
-from conductor_drivers.sim.frames import rpy_from_quat  # noqa: E402
+from conductor.rotations import rpy_from_quat  # noqa: E402
 from conductor_drivers.sim.gains import JointGains  # noqa: E402
 from conductor_drivers.sim.terrain import terrain_solids  # noqa: E402
 from conductor_drivers.sim.world import Truth  # noqa: E402

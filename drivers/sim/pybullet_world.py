@@ -31,7 +31,7 @@ import pybullet_data
 from conductor.platform import Platform
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
-from conductor_drivers.sim.frames import matrix_from_quat, rpy_from_quat, wxyz_from_xyzw
+from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor_drivers.sim.gains import JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
@@ -262,7 +262,7 @@ class PybulletWorld(SimWorld):
         link_pos, link_quat = self._link_frame(joint)
         inertial_quat = self._call(p.getLinkState, self.robot, joint)[1]
         axis = np.array(p.rotateVector(inertial_quat, self._call(p.getJointInfo, self.robot, joint)[13]))
-        rot = matrix_from_quat(link_quat)
+        rot = quat_to_matrix(link_quat)
         origin = link_pos + rot @ self.sensor_origin(spec)
         force = -np.array(reaction[:3])
         torque = -(np.array(reaction[3:]) + motor * axis) + np.cross(link_pos - origin, force)
@@ -272,7 +272,7 @@ class PybulletWorld(SimWorld):
         """(quaternion w,x,y,z, body angular rate [rad/s], body proper acceleration [m/s²])."""
         link = self._link_index(self.sensor(sensor, "imu").link)
         _, quat = self._link_frame(link)
-        rot = matrix_from_quat(quat)
+        rot = quat_to_matrix(quat)
         _, angular = self._link_velocity(link)
         now, before = self._velocity[link]
         accel = (now - before) / self.timestep if before is not None else np.zeros(3)
@@ -302,7 +302,7 @@ class PybulletWorld(SimWorld):
             zmp=center_of_pressure(np.reshape(points, (-1, 3)), np.asarray(normals)),
             foot_contact=(float(vertical[0]), float(vertical[1])),
             foot_positions=np.array([frame[0] for frame in soles]),
-            foot_rotations=np.array([matrix_from_quat(frame[1]) for frame in soles]),
+            foot_rotations=np.array([quat_to_matrix(frame[1]) for frame in soles]),
         )
 
     def _com(self) -> np.ndarray:
@@ -322,7 +322,7 @@ class PybulletWorld(SimWorld):
         """RGB uint8 image (height, width, 3) from the camera link, looking along its +x, +z up."""
         link = self._link_index(self.sensor(sensor, "camera").link)
         pos, quat = self._link_frame(link)
-        rot = matrix_from_quat(quat)
+        rot = quat_to_matrix(quat)
         view = p.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
         projection = p.computeProjectionMatrixFOV(CAMERA_FOVY, width / height, CAMERA_NEAR, CAMERA_FAR)
         _, _, rgba, _, _ = self._call(
