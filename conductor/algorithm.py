@@ -60,6 +60,9 @@ class Algorithm(abc.ABC):
         """True when the algorithm's task has finished (ends the run early)."""
         return False
 
+    def close(self) -> None:
+        """Release resources (sessions, threads) at the end of the run, on every exit path."""
+
     def metrics(self) -> dict[str, Any]:
         """Figures for ``summary.json``."""
         return {}

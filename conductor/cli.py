@@ -47,7 +47,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"loop: {loop['ticks']} ticks at {loop['achieved_rate_hz']} Hz (target {loop['target_rate_hz']}), "
               f"lateness p99 {loop['lateness_ms']['p99']} ms, overruns {loop['overruns']}, "
               f"real-time x{summary.get('real_time_factor')}")
-    for key, value in summary.get("script", {}).items():
+    figures = summary.get("script")
+    for key, value in (figures.items() if isinstance(figures, dict) else ()):
         if key != "path":
             print(f"{key}: {value}")
     print(f"wrote {out / 'summary.json'}, {out / 'log'}/, {out / 'run.rrd'}")

@@ -15,6 +15,7 @@ from typing import Any, Literal
 import yaml
 
 from conductor.errors import ConfigError
+from conductor.streaming import StreamConfig
 from conductor.typed import from_data
 from conductor.world import World
 
@@ -96,6 +97,7 @@ class RunConfig:
         safety: limits and fall detection.
         record: outputs.
         world: terrain (simulators build it, planners read it).
+        stream: live state streaming over Zenoh (off by default).
         script: parameters of the script, validated by the script.
     """
 
@@ -105,6 +107,7 @@ class RunConfig:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
     world: World = field(default_factory=World)
+    stream: StreamConfig = field(default_factory=StreamConfig)
     script: dict[str, Any] = field(default_factory=dict)
 
 

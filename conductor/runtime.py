@@ -31,6 +31,7 @@ from conductor.recording import Recorder
 from conductor.safety import Safety
 from conductor.script import ScriptContext, load_script
 from conductor.state import Schema, State
+from conductor.streaming import StateStreamer
 from conductor.timing import TickTimer, timing_variables
 from conductor.typed import from_data
 
@@ -104,6 +105,10 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
         a.bind(schema)
     schema.resolve(driver.provides())
     state = State(schema)
+    try:
+        streamer = StateStreamer(schema, config.stream) if config.stream.enabled else None
+    except ConfigError as exc:
+        raise ConfigError(f"{config_name}: {exc}") from None
     safety = Safety(platform, config.safety, period)
     timer = TickTimer(stages, period)
     recorder = Recorder(schema, out_dir, config.record, period, application=f"conductor_{platform.name}")
@@ -129,7 +134,8 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
         result = run_loop(driver, algorithms, safety, recorder, state, timer, period=period,
                           lockstep=driver.context.lockstep,
                           duration=ctx.duration, max_duration=config.loop.max_duration,
-                          home_height=platform.home_base_height, progress=progress)
+                          home_height=platform.home_base_height, progress=progress,
+                          on_tick=streamer.publish if streamer else None)
         loop_info = {"ticks": result.ticks, "sim_time": result.sim_time, "end": result.reason,
                      "rephased_ticks": result.rephased}
         message = f"ran {result.sim_time:.2f} s ({result.reason})"
@@ -143,6 +149,10 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
     finally:
         if outcome != "completed" and active:
             driver.safe_state()
+        if streamer is not None:
+            streamer.close()
+        for a in algorithms:
+            a.close()
         recorder.close()
         driver.close()
 
@@ -162,6 +172,7 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
         "safety": safety.metrics(),
         "driver_metrics": driver.metrics(),
         "algorithms": {a.name: a.metrics() for a in algorithms},
+        "stream": streamer.metrics() if streamer else None,
     }
     if loop_info.get("sim_time"):
         summary["real_time_factor"] = round(loop_info["sim_time"] / max(summary["wall_time_s"], 1e-9), 3)
