@@ -52,13 +52,15 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray:
 
 
 def step_increments(steps: int, stride: float, lateral: float, turn: float,
-                    first: Side | None = None) -> tuple[list[Side], np.ndarray]:
+                    first: Side | None = None, step_to: bool = False) -> tuple[list[Side], np.ndarray]:
     """Swing sides and walking-frame increments for a straight, sideways or turning walk.
 
     Each step moves the frame ``stride`` forward. A side step or turn moves it
     ``2 lateral`` / ``2 turn`` on the steps of the leading foot and not at all on the
     follower's, so over an even number of steps the frame moves ``lateral`` and turns
-    ``turn`` per step on average.
+    ``turn`` per step on average. With ``step_to`` the forward advance follows the same
+    rule (``2 stride`` on the leader's steps, the follower lands beside it): every foot
+    swings once per tread of a staircase or over an obstacle, instead of passing the other.
 
     Args:
         steps: number of steps (the closing step is added by :func:`place_footsteps`).
@@ -66,6 +68,7 @@ def step_increments(steps: int, stride: float, lateral: float, turn: float,
         lateral: sideways advance per step [m] (positive to the left).
         turn: heading change per step [rad] (positive to the left).
         first: first swing foot; by default the leading foot (left when walking straight).
+        step_to: the step-to gait: the follower lands beside the leader.
 
     Returns:
         (sides, increments (steps, 3) of (dx, dy, dyaw) in the frame's heading).
@@ -82,6 +85,8 @@ def step_increments(steps: int, stride: float, lateral: float, turn: float,
     inc = np.zeros((steps, 3))
     inc[:, 0] = stride
     for k, side in enumerate(sides):
+        if step_to:
+            inc[k, 0] = 2.0 * stride if side == start else 0.0
         inc[k, 1] = 2.0 * lateral if side == lat_side else 0.0
         inc[k, 2] = 2.0 * turn if side == turn_side else 0.0
     return sides, inc

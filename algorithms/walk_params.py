@@ -48,6 +48,8 @@ class WalkParams:
         path: waypoints (x, y) [m] to follow instead of ``steps``/``stride``/``lateral``/``turn``
             (section 4.5).
         first_foot: foot of the first step; ``auto`` leads with the foot on the side of the motion.
+        step_to: step-to gait: the first foot leads every step and the other lands beside it
+            (``2 stride`` per leading step; stairs and obstacles).
         torso_roll: commanded pelvis roll [deg].
         torso_pitch: commanded pelvis pitch [deg].
         pelvis_adjust: lower the pelvis for long strides (Eq. 4.1).
@@ -70,6 +72,7 @@ class WalkParams:
     foot_spacing: float | None = field(default=None, metadata={"min": 0.0, "max": 2.0})
     path: list[list[float]] = field(default_factory=list)
     first_foot: Literal["auto", "left", "right"] = field(default="auto", metadata={"choices": ("auto", "left", "right")})
+    step_to: bool = False
     torso_roll: float = field(default=0.0, metadata={"min": -30.0, "max": 30.0})
     torso_pitch: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
     pelvis_adjust: bool = False
@@ -161,7 +164,7 @@ def check_walk(params: WalkParams, robot: WalkingRobot) -> None:
     if not 0.0 < height <= reach:
         raise ConfigError(f"com_height: {zc:.4f} m puts the hips {height:.4f} m above the ankles of {robot.name}; "
                           f"the legs reach (0, {reach:.4f}] m with the knees bent")
-    spread = math.hypot(params.stride / 2.0, params.lateral)
+    spread = math.hypot(params.stride * (1.0 if params.step_to else 0.5), params.lateral)
     need = math.hypot(spread, height)
     if need > reach:
         name = "stride" if abs(params.stride) / 2.0 >= abs(params.lateral) else "lateral"
@@ -170,5 +173,5 @@ def check_walk(params: WalkParams, robot: WalkingRobot) -> None:
         raise ConfigError(
             f"{name}: {value} m is beyond the legs' reach of {robot.name} at com_height {zc:.4f} m: double support "
             f"needs a hip-ankle distance of {need:.4f} m, the legs reach {reach:.4f} m "
-            f"(largest stride {2 * limit:.4f} m, largest lateral step {limit:.4f} m)"
+            f"(largest stride {(1.0 if params.step_to else 2.0) * limit:.4f} m, largest lateral step {limit:.4f} m)"
         )

@@ -124,7 +124,7 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
             raise ConfigError(str(exc)) from None
     else:
         sides, inc = footsteps.step_increments(params.steps, params.stride, params.lateral,
-                                               math.radians(params.turn), first)
+                                               math.radians(params.turn), first, params.step_to)
     left0, right0, steps = footsteps.place_footsteps(sides, inc, spacing, start, terrain,
                                                      robot.foot_length, robot.foot_width)
     table = footsteps.step_table(left0, right0, steps)

@@ -41,6 +41,8 @@ PLAN_VARIABLES = (
     Variable("plan.rfoot.x", "m", "planned right sole center"),
     Variable("plan.rfoot.y", "m", "planned right sole center"),
     Variable("plan.rfoot.z", "m", "planned right sole center"),
+    Variable("plan.lfoot.yaw", "rad", "planned left sole heading"),
+    Variable("plan.rfoot.yaw", "rad", "planned right sole heading"),
     Variable("plan.support", "1", "0 double support, 1 left foot, 2 right foot"),
 )
 
@@ -62,6 +64,7 @@ class Walking(Algorithm):
     """
 
     name = "walking"
+    finite = True
     reads = ("time",)
     writes = tuple(f"joint.{j}.ref" for j in LEG_JOINTS) + tuple(v.name for v in PLAN_VARIABLES)
 
@@ -115,7 +118,7 @@ class Walking(Algorithm):
                 com[:2] = cycloid.combine(self._forward[k : k + 1], com[None, :2], plan.pelvis_rpy[k : k + 1, 2])[0]
             joints = self._solve(k, com)
         values = np.concatenate([joints, plan.zmp_ref[k], com, plan.lfoot[k, :3], plan.rfoot[k, :3],
-                                 [float(plan.support[k])]])
+                                 [plan.lfoot[k, 3], plan.rfoot[k, 3], float(plan.support[k])]])
         state.values[self.write_index] = values
 
     def _solve(self, k: int, com: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ import pytest
 
 from conductor.cli import main
 from conductor.runtime import load_platform
+from conductor.script import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "walk.py"
@@ -24,8 +25,21 @@ SCRIPT = ROOT / "scripts" / "walk.py"
 HEIGHTS = {"mini_hubo": 0.02, "drc_hubo": 0.10}
 #: Free sole length kept on a tread and around an obstacle, as a share of the sole length.
 MARGIN = 0.1
+#: Stairs and obstacles walk slower: SSP and DSP of the platform defaults times this.
+UNEVEN_SLOWDOWN = 1.5
+INFEASIBLE = ("the planner rejects it before the robot moves: with soles 63 % of the leg length, a step that "
+              "clears a tread or a bar drives the trailing ankle pitch beyond its declared limit at every CoM "
+              "height the legs reach (scripts/walk.py check_limits; docs/walking.md)")
 #: Known failures: (platform, simulator, scenario) -> reason.
-KNOWN = {}
+KNOWN = {
+    ("mini_hubo", "mujoco", "stairs"): INFEASIBLE,
+    ("mini_hubo", "mujoco", "box"): INFEASIBLE,
+    ("mini_hubo", "pybullet", "stairs"): INFEASIBLE,
+    ("mini_hubo", "pybullet", "box"): INFEASIBLE,
+    ("drc_hubo", "pybullet", "stairs"): "PyBullet: the stance foot on a tread loses contact for 30-50 ms during "
+                                        "the follower's step-up; the ZMP is inside the polygon for about 96 % "
+                                        "of the samples",
+}
 
 
 def scenario(name: str, platform_name: str) -> list[str]:
@@ -40,16 +54,18 @@ def scenario(name: str, platform_name: str) -> list[str]:
     if name == "turn":
         return ["script.steps=6", "script.turn=15"]
     tread = (1.0 + 2.0 * MARGIN) * sole
+    defaults = load_script(SCRIPT).platform_defaults(platform)
+    slow = [f"script.{k}={UNEVEN_SLOWDOWN * defaults[k]:.3f}" for k in ("ssp", "dsp")]
     if name == "stairs":  # one step-to pair per tread: 3 up, 3 down
         stride = tread / 2.0
-        return ["script.steps=14", "script.step_to=true", f"script.stride={stride:.4f}", "world.terrain.kind=stairs",
+        return [*slow, "script.steps=14", "script.step_to=true", f"script.stride={stride:.4f}", "world.terrain.kind=stairs",
                 f"world.terrain.stairs.rise={height}", f"world.terrain.stairs.run={tread:.4f}",
                 "world.terrain.stairs.landing=0", f"world.terrain.stairs.start_x={stride:.4f}"]
     if name == "box":  # a bar MARGIN soles long between the start stance and the first foothold
         bar = MARGIN * sole
         stride = (sole + bar + 2.0 * MARGIN * sole) / 2.0
         box = f"{{x: {stride:.4f}, y: 0, length: {bar:.4f}, width: 1.0, height: {height}}}"
-        return ["script.steps=4", "script.step_to=true", f"script.stride={stride:.4f}",
+        return [*slow, "script.steps=4", "script.step_to=true", f"script.stride={stride:.4f}",
                 "world.terrain.kind=boxes", f"world.terrain.boxes=[{box}]"]
     raise ValueError(name)
 
@@ -60,19 +76,20 @@ def walk(tmp_path: Path, config: str, overrides: list[str]) -> dict:
             "--set", "record.rerun=false"]
     for item in overrides:
         args += ["--set", item]
-    main(args)
+    code = main(args)
+    assert code in (0, 1), f"conductor run exited {code}"
     return json.loads((tmp_path / "summary.json").read_text())
 
 
-CASES = [(p, s, n) for p in HEIGHTS for s in ("mujoco", "pybullet") for n in ("forward", "side", "turn", "stairs", "box")]
+CASES = [pytest.param(p, s, n, id=f"{p}-{s}-{n}",
+                      marks=[pytest.mark.xfail(strict=True, reason=KNOWN[p, s, n])] if (p, s, n) in KNOWN else [])
+         for p in HEIGHTS for s in ("mujoco", "pybullet") for n in ("forward", "side", "turn", "stairs", "box")]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("platform,simulator,name", CASES, ids=["-".join(c) for c in CASES])
+@pytest.mark.parametrize("platform,simulator,name", CASES)
 def test_walks(tmp_path, platform, simulator, name):
     """No fall; ZMP in the support polygon >= 98 %; CoM within 2 cm RMS; distance and turn within 10 %."""
-    if (platform, simulator, name) in KNOWN:
-        pytest.xfail(KNOWN[platform, simulator, name])
     summary = walk(tmp_path, f"{platform}_{simulator}.yaml", scenario(name, platform))
     figures = summary["script"]
     assert summary["outcome"] == "completed", summary["message"]
