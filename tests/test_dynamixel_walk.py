@@ -33,7 +33,8 @@ def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_pat
     assert mini.ok, mini.message
     v, m = virtual.summary["script"], mini.summary["script"]
     assert m["completed"] and not m["fell"] and m["steps"] >= 20
-    assert m["com_error_rms_m"] <= max(0.02, 1.25 * v["com_error_rms_m"])
-    assert m["zmp_inside_pct"] >= v["zmp_inside_pct"] - 5.0
+    assert m["zmp_inside_pct"] >= 98.0 and m["com_error_rms_m"] <= 0.02  # the virtual tier's acceptance
+    assert m["com_error_rms_m"] <= max(0.005, 1.5 * v["com_error_rms_m"])
+    assert m["zmp_inside_pct"] >= v["zmp_inside_pct"] - 1.0
     assert abs(m["distance_m"] - m["planned_distance_m"]) < 0.1 * m["planned_distance_m"]
     assert emu.backend.world.truth().base_position[0] > 0.8 * m["planned_distance_m"]  # it really walked
