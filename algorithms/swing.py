@@ -9,9 +9,12 @@ landing impact. On uneven terrain (section 4.3) the apex is the lift height
 ``H`` above the highest of the lift-off foothold, the landing foothold and the
 obstacle under the swing path (``Obs_H``). Timing matters most there: when the
 terrain under the swing path is higher than the lower foothold (a step or an
-obstacle), the horizontal cycloid is confined to the middle of the SSP, after the
-first and before the last :data:`OBSTACLE_DELAY` of it, so the foot rises before it
-moves over the edge and stops moving before it descends.
+obstacle), the foot holds still for :data:`OBSTACLE_DELAY` of the SSP before it moves
+when that terrain is higher than its lift-off foothold (it rises before it moves over
+a riser or a bar), and stops :data:`OBSTACLE_DELAY` before touchdown when that terrain
+is higher than its landing foothold (it stops moving before it descends). Stepping
+down from a tread, the foot moves at once: the edge it passes is at its own height,
+and holding it lifted behind the body would fold the trailing leg.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from conductor_algorithms.footsteps import StepTable, wrap_angle
 from conductor_algorithms.phases import Timeline
 
 
-#: Fraction of the SSP at each end without horizontal swing motion when stepping up, down or over.
+#: Fraction of the SSP without horizontal swing motion before passing higher terrain and after it.
 OBSTACLE_DELAY = 0.2
 
 
@@ -65,9 +68,9 @@ def foot_trajectories(timeline: Timeline, steps: StepTable, lift: float) -> tupl
         return left, right, np.zeros((n_samples, 2))
     k = timeline.step_index
     s = timeline.swing
-    low = np.minimum(steps.lift[:, 2], steps.land[:, 2])
-    delay = np.where(steps.clearance > low + 1e-9, OBSTACLE_DELAY, 0.0)[k]
-    progress = cycloid_progress((s - delay) / (1.0 - 2.0 * delay))
+    rise_first = np.where(steps.clearance > steps.lift[:, 2] + 1e-9, OBSTACLE_DELAY, 0.0)[k]
+    stop_first = np.where(steps.clearance > steps.land[:, 2] + 1e-9, OBSTACLE_DELAY, 0.0)[k]
+    progress = cycloid_progress((s - rise_first) / (1.0 - rise_first - stop_first))
     apex = np.maximum(np.maximum(steps.lift[:, 2], steps.land[:, 2]), steps.clearance) + lift
     out = []
     heights = np.zeros((n_samples, 2))

@@ -54,6 +54,9 @@ class WalkParams:
         torso_pitch: commanded pelvis pitch [deg].
         pelvis_adjust: lower the pelvis for long strides (Eq. 4.1).
         crouch: ``h_crouch`` of Eq. 4.1 [m], ``<= 0``.
+        leg_extension: when set, the pelvis follows the legs' reach every sample (Eq. 4.1 per
+            sample): it is lowered wherever a hip-ankle distance would exceed this share of
+            the stretched leg ``thigh + shin``; ``None`` keeps the CoM height constant.
     """
 
     planner: Planner = field(default="combined", metadata={"choices": PLANNERS})
@@ -77,6 +80,7 @@ class WalkParams:
     torso_pitch: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
     pelvis_adjust: bool = False
     crouch: float = field(default=0.0, metadata={"min": -1.0, "max": 0.0})
+    leg_extension: float | None = field(default=None, metadata={"min": 0.5, "max": 1.0})
 
     def __post_init__(self) -> None:
         if isinstance(self.preview, dict):

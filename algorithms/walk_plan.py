@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from conductor.errors import ConfigError
+from conductor.platform import LegGeometry
 from conductor.world import Terrain
 from conductor_algorithms import cycloid, footsteps, phases, preview, swing
 from conductor_algorithms.footsteps import Footstep, StepTable
@@ -25,6 +26,8 @@ from conductor_algorithms.lipm import GRAVITY, zmp_from_com
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams, check_walk, resolved_com_height
 from conductor_algorithms.zmp_reference import reference_zmp
 
+#: Half-width of the smoothing of the reach-following pelvis height, as a share of the SSP.
+REACH_SMOOTHING = 1.0 / 16.0
 #: Codes of :attr:`WalkPlan.support`.
 DOUBLE, LEFT, RIGHT = 0, 1, 2
 
@@ -141,6 +144,11 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
     pelvis_rpy = np.column_stack([np.full_like(heading, roll), np.full_like(heading, pitch), heading])
     pelvis_rot = rpy(pelvis_rpy[:, 0], pelvis_rpy[:, 1], pelvis_rpy[:, 2])
     pelvis = com - pelvis_rot @ np.asarray(robot.com_offset, dtype=float)
+    if params.leg_extension is not None:
+        drop = _reach_drop(pelvis, pelvis_rot, lfoot, rfoot, legs, params.leg_extension * (legs.thigh + legs.shin),
+                           REACH_SMOOTHING * params.ssp, dt)
+        com[:, 2] += drop
+        pelvis[:, 2] += drop
     try:
         joints = solve_legs(legs, pelvis, pelvis_rot, lfoot[:, :3], rot_z(lfoot[:, 3]), rfoot[:, :3],
                             rot_z(rfoot[:, 3]), label=timeline.step, dt=dt)
@@ -187,3 +195,32 @@ def _vertical_com(params: WalkParams, timeline: phases.Timeline, table: StepTabl
         height = phases.pelvis_height(stride, robot.leg_reach, params.crouch, robot.com_offset[0])
         drop = np.minimum(0.0, height - nominal)
     return phases.vertical_com(timeline, levels, zc, drop)
+
+
+def _reach_drop(pelvis: np.ndarray, pelvis_rot: np.ndarray, lfoot: np.ndarray, rfoot: np.ndarray,
+                legs: LegGeometry, reach: float, window: float, dt: float) -> np.ndarray:
+    """Pelvis drop (``<= 0``) per sample that keeps both hip-ankle distances within ``reach`` [m].
+
+    Eq. 4.1, ``h = sqrt(l² - s²)``, applied every sample instead of once per step, with
+    ``s`` the horizontal hip-ankle distance of each leg (the ankle ``ankle_z`` above its
+    sole): the pelvis dips only while a foot is far from under its hip (lift-off of
+    the trailing foot, touchdown of the leading one) and stays up in between, where a
+    low pelvis would fold the trailing leg past its ankle limit. The cap is smoothed
+    without being exceeded: a moving minimum over ``±2 window``, then two moving
+    averages over ``±window``.
+    """
+    cap = np.full(len(pelvis), np.inf)
+    for foot, sign in ((lfoot, 1.0), (rfoot, -1.0)):
+        hip = pelvis_rot @ np.array([0.0, sign * legs.hip_y, -legs.hip_z])
+        ankle = foot[:, :3] + np.array([0.0, 0.0, legs.ankle_z])
+        horizontal = np.sum((pelvis[:, :2] + hip[:, :2] - ankle[:, :2]) ** 2, axis=1)
+        height = np.sqrt(np.maximum(reach * reach - horizontal, 0.0))
+        cap = np.minimum(cap, ankle[:, 2] + height - hip[:, 2])
+    drop = np.minimum(0.0, cap - pelvis[:, 2])
+    half = max(1, int(round(window / dt)))
+    padded = np.pad(drop, 2 * half, mode="edge")
+    low = np.lib.stride_tricks.sliding_window_view(padded, 4 * half + 1).min(axis=1)
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    for _ in range(2):
+        low = np.convolve(np.pad(low, half, mode="edge"), kernel, mode="valid")
+    return low

@@ -50,6 +50,8 @@ AIR_SHARE = 0.3
 FALL_NEAR = 0.75
 #: Lowest default CoM height, as a share of the home pose's (see :func:`fit_com_height`).
 LOWEST_COM = 0.75
+#: Reach share of the pelvis that follows the legs, when no constant CoM height fits.
+LEG_EXTENSION = 0.95
 
 
 @dataclass
@@ -74,6 +76,9 @@ class Params:
         stand_after: standing time after the last step [s]; default :data:`SETTLE`.
         weight: cycloid weight W (Eq. 3.37).
         step_to: step-to gait, the other foot lands beside the first (stairs, obstacles).
+        leg_extension: the pelvis follows the legs' reach every sample, no hip-ankle distance
+            beyond this share of ``thigh + shin`` (``WalkParams.leg_extension``); default: a
+            constant CoM height, or :data:`LEG_EXTENSION` when none fits (:func:`fit_com_height`).
         stabilize: run the stabilizer (``conductor_algorithms.balance``); off plays the plan open loop.
         balance: the stabilizer's gains.
     """
@@ -92,6 +97,7 @@ class Params:
     stand_after: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
     weight: float = field(default=1.0, metadata={"min": 0.1, "max": 100.0})
     step_to: bool = False
+    leg_extension: float | None = field(default=None, metadata={"min": 0.5, "max": 1.0})
     stabilize: bool = True
     balance: BalanceParams = field(default_factory=BalanceParams)
 
@@ -138,19 +144,26 @@ def fit_com_height(walk: WalkParams, robot: WalkingRobot, platform: Platform, te
     whose whole plan the legs reach within their joint limits (long strides, stairs and
     obstacles need the hips lower).
 
+    When no constant height fits and ``walk.leg_extension`` is unset, the same heights are
+    tried with the pelvis following the legs' reach (:data:`LEG_EXTENSION`): a step as long
+    as most of the leg needs the hips low only while a foot is far behind or ahead, and a
+    constantly low pelvis folds the trailing leg past its ankle limit (docs/walking.md).
+
     Raises:
         ConfigError: the parameters fail at every height; the error at the lowest is raised.
     """
     home = resolved_com_height(walk, robot)
     check_walk(replace(walk, com_height=LOWEST_COM * home), robot)  # timing, lift, planner; reach at the lowest
+    tries = [walk] if walk.leg_extension is not None else [walk, replace(walk, leg_extension=LEG_EXTENSION)]
     error = None
-    for height in np.linspace(home, LOWEST_COM * home, 9):
-        trial = replace(walk, com_height=float(height))
-        try:
-            check_limits(plan_walk(trial, robot, terrain), platform)
-            return trial
-        except ConfigError as exc:
-            error = exc
+    for base in tries:
+        for height in np.linspace(home, LOWEST_COM * home, 9):
+            trial = replace(base, com_height=float(height))
+            try:
+                check_limits(plan_walk(trial, robot, terrain), platform)
+                return trial
+            except ConfigError as exc:
+                error = exc
     raise error
 
 
@@ -169,7 +182,7 @@ def walk_params(params: Params, platform: Platform, ramp_time: float = 0.0) -> W
     return WalkParams(
         planner=params.planner, steps=params.steps, stride=stride, lateral=params.lateral, turn=params.turn,
         ssp=ssp, dsp=dsp, foot_lift=pick("foot_lift"), com_height=params.com_height, weight=params.weight,
-        step_to=params.step_to,
+        step_to=params.step_to, leg_extension=params.leg_extension,
         stand_before=params.stand_before if params.stand_before is not None else ramp_time + settle,
         stand_after=params.stand_after if params.stand_after is not None else settle,
     )

@@ -13,11 +13,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conductor.cli import main
 from conductor.runtime import load_platform
 from conductor.script import load_script
+from conductor.world import Stairs, Terrain
+from conductor_algorithms.walk_params import WalkingRobot
+from conductor_algorithms.walk_plan import plan_walk
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "walk.py"
@@ -27,17 +31,16 @@ HEIGHTS = {"mini_hubo": 0.02, "drc_hubo": 0.10}
 MARGIN = 0.1
 #: Stairs and obstacles walk slower: SSP and DSP of the platform defaults times this.
 UNEVEN_SLOWDOWN = 1.5
-INFEASIBLE = ("the planner rejects it before the robot moves: with soles 63 % of the leg length, a step that "
-              "clears a tread or a bar drives the trailing ankle pitch beyond its declared limit at every CoM "
-              "height the legs reach (scripts/walk.py check_limits; docs/walking.md)")
+OVER_BAR = ("the planner rejects it before the robot moves: the follower lifts straight up over the bar with its "
+            "sole 1.3 soles behind the support foot, so the pelvis must dip for reach and the lifted trailing leg "
+            "folds its ankle pitch beyond the declared -1.3 rad at every CoM height (scripts/walk.py check_limits; "
+            "docs/walking.md)")
 #: Known failures: (platform, simulator, scenario) -> reason.
 KNOWN = {
-    ("mini_hubo", "mujoco", "stairs"): INFEASIBLE,
-    ("mini_hubo", "mujoco", "box"): INFEASIBLE,
-    ("mini_hubo", "pybullet", "stairs"): INFEASIBLE,
-    ("mini_hubo", "pybullet", "box"): INFEASIBLE,
+    ("mini_hubo", "mujoco", "box"): OVER_BAR,
+    ("mini_hubo", "pybullet", "box"): OVER_BAR,
     ("drc_hubo", "pybullet", "stairs"): "PyBullet: the stance foot on a tread loses contact for 30-50 ms during "
-                                        "the follower's step-up; the ZMP is inside the polygon for about 96 % "
+                                        "the follower's step-up; the ZMP is inside the polygon for about 97 % "
                                         "of the samples",
 }
 
@@ -123,3 +126,29 @@ def test_bad_parameters_are_rejected_before_the_robot_moves(tmp_path, overrides,
     assert done.returncode == 2, done.stderr
     assert message in done.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_reach_following_pelvis_keeps_the_legs_within_their_share():
+    """Mini-Hubo's stairs plan: with ``leg_extension`` no hip-ankle distance exceeds that share of the leg,
+    the CoM dips below the constant height over the feet but never rises above it, and every leg joint
+    stays within its limits."""
+    platform = load_platform("mini_hubo")
+    module = load_script(SCRIPT)
+    sets = dict(item.split("=", 1) for item in scenario("stairs", "mini_hubo"))
+    terrain = Terrain(kind="stairs", stairs=Stairs(rise=HEIGHTS["mini_hubo"], run=float(sets["world.terrain.stairs.run"]),
+                                                   landing=0.0, start_x=float(sets["world.terrain.stairs.start_x"])))
+    params = module.Params(ssp=float(sets["script.ssp"]), dsp=float(sets["script.dsp"]), steps=14, step_to=True,
+                           stride=float(sets["script.stride"]))
+    robot = WalkingRobot.from_platform(platform, tuple(module.com_offset(platform)), platform.control_rate)
+    walk = module.fit_com_height(module.walk_params(params, platform), robot, platform, terrain)
+    assert walk.leg_extension == module.LEG_EXTENSION  # no constant CoM height fits this walk
+    plan = plan_walk(walk, robot, terrain)
+    legs = platform.legs
+    for foot, sign in ((plan.lfoot, 1.0), (plan.rfoot, -1.0)):
+        hip = plan.pelvis + np.array([0.0, sign * legs.hip_y, -legs.hip_z])  # the pelvis is upright, heading +x
+        ankle = foot[:, :3] + np.array([0.0, 0.0, legs.ankle_z])
+        assert np.linalg.norm(hip - ankle, axis=1).max() <= walk.leg_extension * (legs.thigh + legs.shin) + 1e-6
+    above = plan.com[:, 2] - plan.com_height
+    assert np.all(above <= np.maximum(plan.lfoot[:, 2], plan.rfoot[:, 2]) + 1e-9)
+    assert np.min(above - np.minimum(plan.lfoot[:, 2], plan.rfoot[:, 2])) < -0.01  # it does dip
+    module.check_limits(plan, platform)
