@@ -2,21 +2,36 @@
 
 One cycle = the goal positions of 22 servos written (one SYNC_WRITE) and their
 present positions read (protocol 1.0: 22 READs; 2.0: one SYNC_READ), the
-transactions of a control tick. The emulator runs in its own process (as a
-USB adapter would be outside ours) and models wire time at 1 Mbps with return
-delay 0, so the wire-time ceiling is the best any client can do. Printed per
-protocol and client: achieved rate, rate / ceiling, and the client's CPU time
-per cycle (``time.process_time``), with the CPU ratio SDK / Conductor.
+transactions of a control tick. Each client has its own emulator, a child
+process (as a USB adapter is outside ours) modeling wire time at 1 Mbps with
+return delay 0, so the wire-time ceiling is the best any client can do.
+
+Three clients per protocol:
+
+- ``conductor``: :class:`~conductor_drivers.dynamixel.bus.DynamixelBus`;
+- ``dynamixel-sdk``: ROBOTIS's SDK doing the same transactions (the peer);
+- ``pty floor``: frames encoded once, then only ``os.write``, ``select`` and
+  ``os.read`` of the reply bytes, nothing checked — what the pty, the
+  emulator and the scheduler leave for any Python client on this machine.
+
+The clients take turns in slices of a few cycles, so a load change on a
+shared machine hits all of them alike. Printed per protocol and client: the
+achieved rate (cycles / wall time) and its share of the ceiling, the share
+at the median cycle time (the rate without the scheduling outliers), the
+client's CPU time per cycle (``time.process_time``), transactions that timed
+out (Conductor retried them, the SDK gave up after its fixed 34 ms), and the
+CPU ratio SDK / Conductor; the load average before and after. A cycle shorter
+than its wire time can only be a reply to an earlier request; such cycles are
+counted and reported, since they void the figures.
 
     python bench/dynamixel.py [--seconds 3] [--protocol 1 2]
-
-Figures are for the machine it runs on; run it alone (it keeps one core busy
-while the SDK busy-polls).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import select
 import subprocess
 import sys
 import time
@@ -25,49 +40,50 @@ import numpy as np
 
 from conductor_drivers.dynamixel.bus import DynamixelBus
 from conductor_drivers.dynamixel.models import RX28, XM430_W350
+from conductor_drivers.dynamixel.packets import BROADCAST_ID, Instruction
 from conductor_drivers.dynamixel.port import Port, open_serial
+from conductor_drivers.dynamixel.protocol import codec_for
 from conductor_drivers.dynamixel.timing import BusTiming, fine_timer_slack
 
 IDS = list(range(1, 23))
 BAUD = 1_000_000
 TABLES = {1: RX28, 2: XM430_W350}
+SLICE = 20  # cycles a client runs before the next takes its turn
 
 
 def start_emulator(protocol: int) -> tuple[subprocess.Popen, str]:
     """The CLI emulator in a child process; returns it and its port path."""
     code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
     args = ["--protocol", str(protocol), "--ids", "1-22", "--baud", str(BAUD), "--return-delay-us", "0"]
-    proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True)  # fmt: skip
     return proc, proc.stdout.readline().strip()
+
+
+def frames(protocol: int) -> tuple[bytes, bytes, int]:
+    """(SYNC_WRITE of the default goals, one position read, its reply bytes); the read is for servo 1 under 1.0."""
+    codec, table = codec_for(protocol), TABLES[protocol]
+    goal, pos = table["goal_position"], table["present_position"]
+    rows = [bytes((i,)) + goal.encode(goal.default) for i in IDS]
+    if protocol == 1:
+        write = codec.encode(BROADCAST_ID, Instruction.SYNC_WRITE, bytes((goal.address, goal.size)) + b"".join(rows))
+        read = codec.encode(1, Instruction.READ, bytes((pos.address, pos.size)))
+        return write, read, codec.status_overhead + pos.size
+    head = goal.address.to_bytes(2, "little") + goal.size.to_bytes(2, "little")
+    write = codec.encode(BROADCAST_ID, Instruction.SYNC_WRITE, head + b"".join(rows))
+    head = pos.address.to_bytes(2, "little") + pos.size.to_bytes(2, "little")
+    read = codec.encode(BROADCAST_ID, Instruction.SYNC_READ, head + bytes(IDS))
+    return write, read, len(IDS) * (codec.status_overhead + pos.size)
 
 
 def ceiling(protocol: int) -> float:
     """Wire-time-limited cycles per second (10 bits per byte, no gaps)."""
-    timing = BusTiming(BAUD)
-    table = TABLES[protocol]
-    goal, pos = table["goal_position"], table["present_position"]
-    if protocol == 1:
-        write = 6 + 2 + len(IDS) * (1 + goal.size)
-        read = len(IDS) * (6 + 2 + 6 + pos.size)
-    else:
-        write = 10 + 4 + len(IDS) * (1 + goal.size)
-        read = 10 + 4 + len(IDS) + len(IDS) * (11 + pos.size)
-    return 1.0 / timing.wire_time(write + read)
+    write, read, reply = frames(protocol)
+    reads = len(IDS) if protocol == 1 else 1
+    return 1.0 / BusTiming(BAUD).wire_time(len(write) + reads * (len(read) + reply))
 
 
-def measure(cycle, seconds: float) -> tuple[float, float]:
-    """(cycles per second, CPU seconds per cycle) of ``cycle()`` over ``seconds``."""
-    for _ in range(20):
-        cycle()
-    n, wall0, cpu0 = 0, time.perf_counter(), time.process_time()
-    while time.perf_counter() - wall0 < seconds:
-        cycle()
-        n += 1
-    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
-    return n / wall, cpu / n
-
-
-def conductor_cycle(port_path: str, protocol: int):
+def conductor_client(port_path: str, protocol: int):
     """A cycle on :class:`DynamixelBus`."""
     table = TABLES[protocol]
     goal, pos = table["goal_position"], table["present_position"]
@@ -78,12 +94,11 @@ def conductor_cycle(port_path: str, protocol: int):
         bus.sync_write(goal.address, goal.size, IDS, goals)
         bus.read_block(pos.address, pos.size, IDS)
 
-    cycle.failures = [0]  # the bus raises instead: a failed transaction ends the benchmark
-
+    cycle.failed = lambda: bus.stats.timeouts  # retried by the bus; one that fails for good ends the benchmark
     return cycle, bus.port.serial.close
 
 
-def sdk_cycle(port_path: str, protocol: int):
+def sdk_client(port_path: str, protocol: int):
     """The same cycle on dynamixel-sdk (GroupSyncWrite, then READs or GroupSyncRead)."""
     import dynamixel_sdk as dxl
 
@@ -100,7 +115,7 @@ def sdk_cycle(port_path: str, protocol: int):
         reader = dxl.GroupSyncRead(port, ph, pos.address, pos.size)
         for i in IDS:
             reader.addParam(i)
-
+    read = ph.read2ByteTxRx if pos.size == 2 else ph.read4ByteTxRx
     failures = [0]
 
     def cycle():
@@ -110,40 +125,92 @@ def sdk_cycle(port_path: str, protocol: int):
             failures[0] += reader.txRxPacket() != dxl.COMM_SUCCESS
             return
         for i in IDS:
-            failures[0] += ph.read2ByteTxRx(port, i, pos.address)[1] != dxl.COMM_SUCCESS
+            failures[0] += read(port, i, pos.address)[1] != dxl.COMM_SUCCESS
 
-    cycle.failures = failures
+    cycle.failed = lambda: failures[0]
     return cycle, port.closePort
+
+
+def floor_client(port_path: str, protocol: int):
+    """The cycle's bytes through the pty with nothing else: frames made once, replies counted, not parsed."""
+    ser = open_serial(port_path, BAUD)
+    fd = ser.fd
+    write, read, reply = frames(protocol)
+    codec, pos = codec_for(protocol), TABLES[protocol]["present_position"]
+    reads = [codec.encode(i, Instruction.READ, bytes((pos.address, pos.size))) for i in IDS] if protocol == 1 else [read]
+
+    def cycle():
+        os.write(fd, write)
+        for frame in reads:
+            os.write(fd, frame)
+            got = 0
+            while got < reply:
+                if not select.select([fd], [], [], 0.5)[0]:
+                    raise TimeoutError(f"pty floor on {port_path}: no reply within 0.5 s")
+                got += len(os.read(fd, reply - got))
+
+    cycle.failed = lambda: 0  # a missing reply raises
+    return cycle, ser.close
+
+
+CLIENTS = {"conductor": conductor_client, "dynamixel-sdk": sdk_client, "pty floor": floor_client}
+
+
+def measure(cycles: dict, seconds: float) -> dict[str, tuple[np.ndarray, float]]:
+    """Per client: the cycle times [s] and CPU seconds per cycle, clients taking turns until each ran ``seconds``."""
+    times = {name: [] for name in cycles}
+    cpu = dict.fromkeys(cycles, 0.0)
+    for cycle in cycles.values():
+        for _ in range(SLICE):
+            cycle()
+    while min(sum(t) for t in times.values()) < seconds:
+        for name, cycle in cycles.items():
+            cpu0 = time.process_time()
+            for _ in range(SLICE):
+                t0 = time.perf_counter()
+                cycle()
+                times[name].append(time.perf_counter() - t0)
+            cpu[name] += time.process_time() - cpu0
+    return {name: (np.array(t), cpu[name] / len(t)) for name, t in times.items()}
 
 
 def main(argv: list[str]) -> int:
     """Run the comparison and print one table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--seconds", type=float, default=3.0, help="wall time per client and protocol")
     ap.add_argument("--protocol", type=int, nargs="+", default=[1, 2], choices=(1, 2))
     args = ap.parse_args(argv)
     fine_timer_slack()  # as the driver does in configure()
-    print(f"{'protocol':>8} {'client':>13} {'rate Hz':>8} {'ceiling':>8} {'of ceiling':>10} {'CPU ms/cycle':>12}"
-          f" {'failed':>6}")  # fmt: skip
+    print(f"{time.strftime('%Y-%m-%d %H:%M')}, load average {os.getloadavg()[0]:.2f} "
+          f"on {os.cpu_count()} CPUs")  # fmt: skip
+    print(f"{'protocol':>8} {'client':>13} {'rate Hz':>8} {'ceiling':>8} {'of ceiling':>10} {'at median':>9}"
+          f" {'CPU ms/cycle':>12} {'failed':>6}")  # fmt: skip
     for protocol in args.protocol:
-        proc, port = start_emulator(protocol)
+        emulators, cycles, closers = [], {}, []
         try:
-            results = {}
-            for name, make in (("conductor", conductor_cycle), ("dynamixel-sdk", sdk_cycle)):
-                cycle, close = make(port, protocol)
-                try:
-                    results[name] = measure(cycle, args.seconds)
-                finally:
-                    close()
-                rate, cpu = results[name]
-                top = ceiling(protocol)
-                print(f"{protocol:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%} {cpu * 1e3:12.3f}"
-                      f" {cycle.failures[0]:6d}")  # fmt: skip
-            ratio = results["dynamixel-sdk"][1] / results["conductor"][1]
-            print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.2f}x")
+            for name, make in CLIENTS.items():
+                emulators.append(start_emulator(protocol))
+                cycles[name], close = make(emulators[-1][1], protocol)
+                closers.append(close)
+            results = measure(cycles, args.seconds)
         finally:
-            proc.terminate()
-            proc.wait(timeout=10)
+            for close in closers:
+                close()
+            for proc, _ in emulators:
+                proc.terminate()
+                proc.wait(timeout=10)
+        top = ceiling(protocol)
+        for name, (times, cpu) in results.items():
+            rate = len(times) / times.sum()
+            median = 1.0 / np.median(times)
+            print(f"{protocol:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%} {median / top:9.1%}"
+                  f" {cpu * 1e3:12.3f} {cycles[name].failed():6d}")  # fmt: skip
+            impossible = int(np.count_nonzero(times < 1.0 / top))
+            if impossible:  # replies answering an earlier request: the figures above are void
+                print(f"{'':>8} {name}: {impossible} cycles shorter than their wire time (stale replies)")
+        ratio = results["dynamixel-sdk"][1] / results["conductor"][1]
+        print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.1f}x")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -2,10 +2,15 @@
 
 One :class:`DynamixelBus` owns one port and speaks one protocol. Every
 transaction computes the bytes its replies will take, reads them against a
-deadline derived from :class:`~.timing.BusTiming`, retries what went missing
-(only the missing servos, for SYNC_READ and BULK_READ) a bounded number of
-times, then raises an error naming the servo ids. Packets without variable
-content (READ, SYNC_READ, BULK_READ, PING) are encoded once and cached.
+deadline derived from :class:`~.timing.BusTiming` (counted from when the line
+is free of our earlier frames), retries what went missing (only the missing
+servos, for SYNC_READ and BULK_READ) a bounded number of times, then raises an
+error naming the servo ids. One reply is awaited in ``select``, which wakes
+when it comes; a chain of replies is slept through but its last
+:data:`WAKE_EARLY`. Transactions without variable content (READ, SYNC_READ,
+BULK_READ, PING) are encoded once and cached with their reply sizes and
+timeouts: a protocol 1.0 tick is 22 READs, and the Python between a reply and
+the next instruction is dead bus time.
 """
 
 from __future__ import annotations
@@ -23,6 +28,24 @@ from .packets import BROADCAST_ID, Instruction, Packet, check_id
 from .port import Port
 from .protocol import codec_for
 from .timing import BusTiming
+
+#: How long before a chain of replies should be complete the bus stops sleeping and waits
+#: in ``select`` [s]. ``time.sleep`` ends 20–60 µs late on the project's VM even with 1 ns
+#: timer slack; waking early costs a wake-up or two for replies still coming instead.
+WAKE_EARLY = 150e-6
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """An encoded instruction and the replies it asks for, with their wire time and timeout."""
+
+    what: str
+    frame: bytes
+    sizes: dict[int, int]  # servo id → data bytes of its reply
+    lengths: dict[int, int]  # servo id → bytes of its status frame
+    total: int
+    expected: float
+    timeout: float
 
 
 @dataclass
@@ -61,95 +84,157 @@ class DynamixelBus:
         self.stats = BusStats()
         self._parser = self.codec.parser(status=True)
         self._lock = threading.Lock()
-        self._cache: dict[tuple, bytes] = {}
+        self._plans: dict[tuple, _Plan] = {}
         self._dirty = False
+        self._line_free = 0.0  # perf_counter time our last frame leaves the line
 
     # -- transactions ---------------------------------------------------------------------
 
-    def _exchange(self, frame: bytes, ids: Sequence[int], sizes: Sequence[int]) -> tuple[dict[int, Packet], int]:
-        """Send ``frame``; collect status packets from ``ids`` (data ``sizes``) until all came or time ran out.
+    def _plan(self, what: str, frame: bytes, sizes: dict[int, int]) -> _Plan:
+        """The plan of an encoded instruction answered by ``sizes`` (servo id → data bytes)."""
+        lengths = {i: self.codec.status_overhead + s for i, s in sizes.items()}
+        total = sum(lengths.values())
+        expected = self.timing.expected(len(frame), total, len(lengths))
+        timeout = self.timing.timeout(len(frame), total, len(lengths))
+        return _Plan(what, frame, sizes, lengths, total, expected, timeout)
+
+    def _cached(self, key: tuple, make) -> _Plan:
+        """The plan stored under ``key``, made by ``make()`` the first time."""
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = make()
+        return plan
+
+    def _transmit(self, frame: bytes) -> float:
+        """Write ``frame``; returns when it starts on the line, after our earlier frames (``perf_counter``)."""
+        if self._dirty:
+            self.port.discard_input()
+            self._parser.reset()
+            self._dirty = False
+        now = time.perf_counter()  # before the write: the frame cannot reach the line sooner
+        self.port.write(frame)
+        self.stats.transactions += 1
+        self.stats.bytes_sent += len(frame)
+        return self._line_free if self._line_free > now else now
+
+    def _send(self, frame: bytes) -> None:
+        """Send a frame nobody answers."""
+        with self._lock:
+            self._line_free = self._transmit(frame) + self.timing.wire_time(len(frame))
+
+    def _exchange(self, plan: _Plan) -> tuple[dict[int, Packet], int]:
+        """Send the plan's frame; collect its status packets until all came or time ran out.
 
         Returns the packets by id and the number of corrupt frames seen.
         """
-        port, parser, stats = self.port, self._parser, self.stats
-        if self._dirty:
-            port.discard_input()
-            parser.reset()
-            self._dirty = False
-        port.write(frame)
-        stats.transactions += 1
-        stats.bytes_sent += len(frame)
-        if not ids:
+        start = self._transmit(plan.frame)
+        port, parser, stats, lengths = self.port, self._parser, self.stats, plan.lengths
+        if not lengths:
+            self._line_free = start + self.timing.wire_time(len(plan.frame))
             return {}, 0
-        overhead = self.codec.status_overhead
-        expected = {i: overhead + s for i, s in zip(ids, sizes)}
-        total = sum(expected.values())
-        start = time.perf_counter()
-        deadline = start + self.timing.timeout(len(frame), total, len(ids))
-        # Nothing complete can arrive before the wire time has passed: sleep through it
-        # rather than wake for every reply of a SYNC_READ.
-        pause = self.timing.expected(len(frame), total, len(ids)) - (time.perf_counter() - start)
-        if pause > 0:
-            time.sleep(pause)
+        deadline = start + plan.timeout
+        if len(lengths) > 1:
+            # Sleep through a chain of replies but its last part, so select wakes for few of them.
+            pause = start + plan.expected - WAKE_EARLY - time.perf_counter()
+            if pause > 0:
+                time.sleep(pause)
         got: dict[int, Packet] = {}
         corrupt_before = parser.corrupt
-        want = total
+        want = plan.total
         while True:
             chunk = port.read(max(want - parser.pending, 1), deadline)
             if chunk:
                 stats.bytes_received += len(chunk)
                 for packet in parser.feed(chunk):
-                    if packet.id in expected and packet.id not in got:
+                    if packet.id in lengths and packet.id not in got:
                         got[packet.id] = packet
-                        want -= expected[packet.id]
-                if len(got) == len(expected):
+                        want -= lengths[packet.id]
+                if len(got) == len(lengths):
                     break
             elif time.perf_counter() >= deadline:
                 break
+        self._line_free = 0.0  # the replies are in, or the deadline passed: the line is free now
         corrupt = parser.corrupt - corrupt_before
-        if len(got) < len(expected) or parser.pending:
+        if len(got) < len(lengths) or parser.pending:
             self._dirty = True
-            stats.timeouts += len(got) < len(expected)
+            stats.timeouts += len(got) < len(lengths)
         stats.corrupt += corrupt
         return got, corrupt
 
     def _request(self, what: str, build, ids: Sequence[int], sizes: Sequence[int]) -> dict[int, Packet]:
         """Run a transaction with retries; ``build(ids)`` encodes the frame for the ids still missing."""
+        size_of = dict(zip(ids, sizes))
+
+        def plan(missing: Sequence[int]) -> _Plan:
+            return self._plan(what, build(missing), {i: size_of[i] for i in missing})
+
+        return self._transact(plan(list(ids)), plan)
+
+    def _transact(self, plan: _Plan, replan=None) -> dict[int, Packet]:
+        """Run a planned transaction with retries; ``replan(ids)`` plans the ids still missing (else: resend)."""
+        ids = plan.sizes
         with self._lock:
             results: dict[int, Packet] = {}
-            missing = list(ids)
-            size_of = dict(zip(ids, sizes))
             corrupt = 0
+            flagged = False  # a reply carries error flags
             for attempt in range(self.retries + 1):
                 if attempt:
                     self.stats.retries += 1
-                got, bad = self._exchange(build(missing), missing, [size_of[i] for i in missing])
+                    if replan is not None:
+                        plan = replan([i for i in ids if i not in results])
+                got, bad = self._exchange(plan)
                 corrupt += bad
                 for servo_id, packet in got.items():
-                    status = status_error.decode(self.protocol, packet.error)
-                    if status.transient or (status.ok and len(packet.data) != size_of[servo_id]):
-                        corrupt += 1  # the servo saw a garbled instruction, or the reply has the wrong size
+                    error = packet.params[0]
+                    if error:
+                        if status_error.decode(self.protocol, error).transient:
+                            corrupt += 1  # the servo saw a garbled instruction
+                            continue
+                        flagged = True
+                    elif len(packet.params) != 1 + ids[servo_id]:
+                        corrupt += 1  # a clean reply of the wrong size
                         continue
                     results[servo_id] = packet
-                missing = [i for i in missing if i not in results]
-                if not missing:
+                if len(results) == len(ids):
                     break
-        if missing:
+            if attempt:
+                self._drain(plan.timeout)
+        if len(results) < len(ids):
+            missing = tuple(i for i in ids if i not in results)
             attempts = self.retries + 1
             who = ", ".join(str(i) for i in missing)
             if corrupt:
                 raise CorruptReplyError(
-                    f"servo {who}: corrupt status replies to {what} ({corrupt} bad frames, {attempts} attempts)",
-                    tuple(missing),
+                    f"servo {who}: corrupt status replies to {plan.what} ({corrupt} bad frames, {attempts} attempts)",
+                    missing,
                 )
-            raise NoReplyError(f"servo {who}: no status reply to {what} ({attempts} attempts)", tuple(missing))
-        self._check_errors(what, results)
+            raise NoReplyError(f"servo {who}: no status reply to {plan.what} ({attempts} attempts)", missing)
+        if flagged:
+            self._check_errors(plan.what, results)
         return results
 
+    def _drain(self, quiet: float) -> None:
+        """Discard input until the line has been quiet for ``quiet`` seconds (at most twice that).
+
+        After a retry, the replies to the attempt that timed out may still come; read as answers to
+        the next request they would put the bus one request behind for good.
+        """
+        now = time.perf_counter()
+        until, limit = now + quiet, now + 2 * quiet
+        while now < limit:
+            chunk = self.port.read(4096, min(until, limit))
+            now = time.perf_counter()
+            if chunk:
+                self.stats.bytes_received += len(chunk)
+                until = now + quiet
+            elif now >= until:
+                break
+        self._parser.reset()
+        self._dirty = False
+
     def _check_errors(self, what: str, results: dict[int, Packet]) -> None:
+        """Raise :class:`ServoStatusError` for the flagged replies, alarms first."""
         bad = [(i, p) for i, p in results.items() if p.error]
-        if not bad:
-            return
         bad.sort(key=lambda item: not status_error.decode(self.protocol, item[1].error).alarm)
         servo_id, packet = bad[0]
         status = status_error.decode(self.protocol, packet.error)
@@ -157,12 +242,6 @@ class DynamixelBus:
         error = ServoStatusError(f"servo {servo_id}: {status} in reply to {what}{also}", servo_id, status, packet.data)
         error.servo_ids = tuple(i for i, _ in bad)
         raise error
-
-    def _static(self, key: tuple, device_id: int, instruction: int, params: bytes) -> bytes:
-        frame = self._cache.get(key)
-        if frame is None:
-            frame = self._cache[key] = self.codec.encode(device_id, instruction, params)
-        return frame
 
     def _replies_to(self, device_id: int, level: int) -> bool:
         return device_id != BROADCAST_ID and self.status_return_level >= level
@@ -182,9 +261,12 @@ class DynamixelBus:
         Returns None under protocol 1.0 when the status return level forbids the READ.
         """
         check_id(device_id, self.codec.max_id, allow_broadcast=False)
-        frame = self._static(("ping", device_id), device_id, Instruction.PING, b"")
         size = 3 if self.protocol == 2 else 0
-        reply = self._request("PING", lambda _: frame, [device_id], [size])[device_id]
+
+        def make() -> _Plan:
+            return self._plan("PING", self.codec.encode(device_id, Instruction.PING), {device_id: size})
+
+        reply = self._transact(self._cached(("ping", device_id), make))[device_id]
         if self.protocol == 2:
             return int.from_bytes(reply.data[:2], "little")
         if self.status_return_level < 1:
@@ -212,12 +294,15 @@ class DynamixelBus:
 
     def read(self, device_id: int, address: int, size: int) -> bytes:
         """READ ``size`` bytes from ``address`` of ``device_id``."""
-        check_id(device_id, self.codec.max_id, allow_broadcast=False)
         if self.status_return_level < 1:
             raise ValueError(f"servo {device_id}: status return level 0 means READ is never answered")
-        frame = self._static(("read", device_id, address, size), device_id, Instruction.READ, self._addr(address, size))
-        what = f"READ({address}, {size})"
-        return self._request(what, lambda _: frame, [device_id], [size])[device_id].data
+        key = ("read", device_id, address, size)
+        plan = self._plans.get(key)  # the hot path of a protocol 1.0 tick: no closure, no checks once cached
+        if plan is None:
+            check_id(device_id, self.codec.max_id, allow_broadcast=False)
+            frame = self.codec.encode(device_id, Instruction.READ, self._addr(address, size))
+            plan = self._plans[key] = self._plan(f"READ({address}, {size})", frame, {device_id: size})
+        return self._transact(plan)[device_id].data
 
     def write(self, device_id: int, address: int, data: bytes) -> None:
         """WRITE ``data`` at ``address`` of ``device_id`` (or broadcast); waits for the reply if one comes."""
@@ -231,22 +316,19 @@ class DynamixelBus:
         check_id(device_id, self.codec.max_id)
         head = bytes((address,)) if self.protocol == 1 else address.to_bytes(2, "little")
         frame = self.codec.encode(device_id, instruction, head + bytes(data))
-        what = f"{instruction.name}({address}, {len(data)})"
         if self._replies_to(device_id, 2):
-            self._request(what, lambda _: frame, [device_id], [0])
+            self._request(f"{instruction.name}({address}, {len(data)})", lambda _: frame, [device_id], [0])
         else:
-            with self._lock:
-                self._exchange(frame, [], [])
+            self._send(frame)
 
     def action(self, device_id: int = BROADCAST_ID) -> None:
         """ACTION: apply staged REG_WRITEs (broadcast by default)."""
         check_id(device_id, self.codec.max_id)
-        frame = self._static(("action", device_id), device_id, Instruction.ACTION, b"")
+        frame = self.codec.encode(device_id, Instruction.ACTION)
         if self._replies_to(device_id, 2):
             self._request("ACTION", lambda _: frame, [device_id], [0])
         else:
-            with self._lock:
-                self._exchange(frame, [], [])
+            self._send(frame)
 
     def sync_write(self, address: int, size: int, ids: Sequence[int], data: np.ndarray | bytes) -> None:
         """SYNC_WRITE ``size`` bytes at ``address`` to each of ``ids`` (no replies).
@@ -259,9 +341,8 @@ class DynamixelBus:
         params = np.empty((len(ids), size + 1), np.uint8)
         params[:, 0] = ids
         params[:, 1:] = block
-        frame = self.codec.encode(BROADCAST_ID, Instruction.SYNC_WRITE, self._addr(address, size) + params.tobytes())
-        with self._lock:
-            self._exchange(frame, [], [])
+        head = self._addr(address, size)
+        self._send(self.codec.encode(BROADCAST_ID, Instruction.SYNC_WRITE, head + params.tobytes()))
 
     def sync_read(self, address: int, size: int, ids: Sequence[int]) -> dict[int, bytes]:
         """SYNC_READ (protocol 2.0): ``size`` bytes at ``address`` from each of ``ids``."""
@@ -269,11 +350,14 @@ class DynamixelBus:
             raise ValueError("protocol 1.0 has no SYNC_READ; use read() per servo or bulk_read()")
         head = self._addr(address, size)
 
-        def build(missing: Sequence[int]) -> bytes:
-            key = ("sync_read", address, size, tuple(missing))
-            return self._static(key, BROADCAST_ID, Instruction.SYNC_READ, head + bytes(missing))
+        def plan(missing: Sequence[int]) -> _Plan:
+            def make() -> _Plan:
+                frame = self.codec.encode(BROADCAST_ID, Instruction.SYNC_READ, head + bytes(missing))
+                return self._plan(f"SYNC_READ({address}, {size})", frame, dict.fromkeys(missing, size))
 
-        replies = self._request(f"SYNC_READ({address}, {size})", build, list(ids), [size] * len(ids))
+            return self._cached(("sync_read", address, size, tuple(missing)), make)
+
+        replies = self._transact(plan(ids), plan)
         return {i: replies[i].data for i in ids}
 
     def bulk_read(self, requests: Sequence[tuple[int, int, int]]) -> dict[int, bytes]:
@@ -282,16 +366,19 @@ class DynamixelBus:
         if len(spec) != len(requests):
             raise ValueError("bulk_read: each servo id may appear once")
 
-        def build(missing: Sequence[int]) -> bytes:
+        def make(missing: Sequence[int]) -> _Plan:
             if self.protocol == 1:
                 params = b"\x00" + b"".join(bytes((spec[i][1], i, spec[i][0])) for i in missing)
             else:
                 params = b"".join(bytes((i,)) + self._addr(*spec[i]) for i in missing)
-            return self._static(("bulk_read", tuple(missing)) + tuple(spec[i] for i in missing), BROADCAST_ID,
-                                Instruction.BULK_READ, params)
+            frame = self.codec.encode(BROADCAST_ID, Instruction.BULK_READ, params)
+            return self._plan("BULK_READ", frame, {i: spec[i][1] for i in missing})
+
+        def plan(missing: Sequence[int]) -> _Plan:
+            return self._cached(("bulk_read",) + tuple((i,) + spec[i] for i in missing), lambda: make(missing))
 
         ids = [i for i, _, _ in requests]
-        replies = self._request("BULK_READ", build, ids, [s for _, _, s in requests])
+        replies = self._transact(plan(ids), plan)
         return {i: replies[i].data for i in ids}
 
     def read_block(self, address: int, size: int, ids: Sequence[int]) -> np.ndarray:

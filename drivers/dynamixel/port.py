@@ -55,7 +55,13 @@ class Port:
         if self._fd is None:
             self.serial.write(data)
             return
-        view = memoryview(data)
+        try:
+            sent = os.write(self._fd, data)
+        except BlockingIOError:
+            sent = 0
+        if sent == len(data):
+            return
+        view = memoryview(data)[sent:]
         while view:
             try:
                 sent = os.write(self._fd, view)
