@@ -21,6 +21,9 @@ standing time is ``ready_after`` (the safety ramp).
 
 Statuses go to the status key as JSON: on every change, for every rejected
 command, and every ``status_period`` seconds of run time as a heartbeat.
+
+The Zenoh session comes from :func:`conductor.zenoh_config.open_session`: peer
+mode, multicast scouting disabled, explicit 127.0.0.1 endpoints only.
 """
 
 from __future__ import annotations

@@ -3,6 +3,8 @@
 The operator is a Zenoh session of the test on a free loopback port; the run
 (``scripts/teleop_walk.py`` on ``configs/mini_hubo_mujoco.yaml``) connects to
 it from a thread. Figures are read back from the run's Parquet log.
+
+Every Zenoh session here comes from ``open_session`` (multicast scouting disabled, loopback only).
 """
 
 from __future__ import annotations
