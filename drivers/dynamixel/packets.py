@@ -82,3 +82,27 @@ def check_id(device_id: int, max_id: int, allow_broadcast: bool = True) -> None:
         return
     if not 0 <= device_id <= max_id:
         raise ValueError(f"servo id {device_id} out of range 0..{max_id}")
+
+
+class StreamParser:
+    """State shared by the protocols' incremental parsers: the byte buffer and a corrupt count.
+
+    Args:
+        status: True when only status frames are expected (see each protocol's ``Parser``).
+    """
+
+    def __init__(self, status: bool):
+        self.status = status
+        #: Frames dropped as corrupt (bad checksum/CRC, unexpected kind) since the last :meth:`reset`.
+        self.corrupt = 0
+        self._buf = bytearray()
+
+    @property
+    def pending(self) -> int:
+        """Bytes buffered but not yet part of a complete frame."""
+        return len(self._buf)
+
+    def reset(self) -> None:
+        """Forget buffered bytes and the corrupt count."""
+        self._buf.clear()
+        self.corrupt = 0

@@ -8,7 +8,7 @@ plus one incremental parser; ``sum`` over bytes keeps the checksum in C.
 
 from __future__ import annotations
 
-from .packets import BROADCAST_ID, Instruction, Packet
+from .packets import BROADCAST_ID, Instruction, Packet, StreamParser
 
 HEADER = b"\xff\xff"
 #: Bytes of framing around the parameters of an instruction (header, id, len, inst, chk).
@@ -48,7 +48,7 @@ def encode_packet(packet: Packet) -> bytes:
     return encode(packet.id, packet.instruction, packet.params)
 
 
-class Parser:
+class Parser(StreamParser):
     """Incremental frame parser that resynchronizes on garbage.
 
     Feed it byte chunks as they arrive; it returns the complete frames found
@@ -60,22 +60,6 @@ class Parser:
         status: True to decode status frames (byte 4 is the error), False for
             instruction frames (byte 4 is the instruction).
     """
-
-    def __init__(self, status: bool):
-        self.status = status
-        #: Frames dropped for a bad checksum since the last :meth:`reset`.
-        self.corrupt = 0
-        self._buf = bytearray()
-
-    @property
-    def pending(self) -> int:
-        """Bytes buffered but not yet part of a complete frame."""
-        return len(self._buf)
-
-    def reset(self) -> None:
-        """Forget buffered bytes and the corrupt count."""
-        self._buf.clear()
-        self.corrupt = 0
 
     def feed(self, data: bytes | bytearray) -> list[Packet]:
         """Add ``data`` and return every complete frame, in arrival order."""

@@ -10,7 +10,7 @@ frame. Status frames use instruction 0x55 and put the error byte first.
 
 from __future__ import annotations
 
-from .packets import BROADCAST_ID, Packet
+from .packets import BROADCAST_ID, Packet, StreamParser
 
 HEADER = b"\xff\xff\xfd\x00"
 _PATTERN = b"\xff\xff\xfd"
@@ -79,7 +79,7 @@ def encode_packet(packet: Packet) -> bytes:
     return encode(packet.id, packet.instruction, packet.params)
 
 
-class Parser:
+class Parser(StreamParser):
     """Incremental frame parser that resynchronizes on garbage.
 
     Returns complete frames (instructions and status alike: a status frame has
@@ -93,22 +93,6 @@ class Parser:
         status: True if only status frames are expected (others are dropped
             and counted as corrupt), False to return every frame.
     """
-
-    def __init__(self, status: bool):
-        self.status = status
-        #: Frames dropped for a bad CRC (or unexpected kind) since the last :meth:`reset`.
-        self.corrupt = 0
-        self._buf = bytearray()
-
-    @property
-    def pending(self) -> int:
-        """Bytes buffered but not yet part of a complete frame."""
-        return len(self._buf)
-
-    def reset(self) -> None:
-        """Forget buffered bytes and the corrupt count."""
-        self._buf.clear()
-        self.corrupt = 0
 
     def feed(self, data: bytes | bytearray) -> list[Packet]:
         """Add ``data`` and return every complete frame, in arrival order."""
