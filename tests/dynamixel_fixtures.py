@@ -22,13 +22,12 @@ from conductor_drivers.dynamixel.timing import BusTiming
 TEST_LATENCY = 0.05
 
 
-@pytest.fixture
-def emulator() -> Callable[..., DynamixelEmulator]:
-    """Factory: ``emulator(protocol=2, ids=(1, 2), backend=..., **config)`` → a started emulator."""
+def _started_emulators(build: Callable[..., DynamixelEmulator]):
+    """Fixture body: yield a factory of started emulators; stop them and check they never failed."""
     started: list[DynamixelEmulator] = []
 
-    def make(backend: ServoBackend | None = None, **config) -> DynamixelEmulator:
-        emu = DynamixelEmulator(EmulatorConfig(**config), backend=backend)
+    def make(*args, **kwargs) -> DynamixelEmulator:
+        emu = build(*args, **kwargs)
         emu.start()
         started.append(emu)
         return emu
@@ -38,6 +37,16 @@ def emulator() -> Callable[..., DynamixelEmulator]:
         emu.stop()
     for emu in started:
         assert not emu.failures, f"emulator {emu.port} failed: {emu.failures!r}"
+
+
+@pytest.fixture
+def emulator() -> Callable[..., DynamixelEmulator]:
+    """Factory: ``emulator(protocol=2, ids=(1, 2), backend=..., **config)`` → a started emulator."""
+
+    def build(backend: ServoBackend | None = None, **config) -> DynamixelEmulator:
+        return DynamixelEmulator(EmulatorConfig(**config), backend=backend)
+
+    yield from _started_emulators(build)
 
 
 @pytest.fixture
@@ -60,17 +69,9 @@ def bus_for() -> Callable[..., DynamixelBus]:
 @pytest.fixture
 def physics_chain():
     """Factory of started lockstep MuJoCo-backed emulators of Mini-Hubo (100 Hz ticks); stopped at teardown."""
-    started = []
 
-    def make(variant: str = "rx28", **kw):
-        emu = physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=100.0,
-                               model_wire_time=False, **kw)  # fmt: skip
-        emu.start()
-        started.append(emu)
-        return emu
+    def build(variant: str = "rx28", **kw) -> DynamixelEmulator:
+        return physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=100.0,
+                                model_wire_time=False, **kw)  # fmt: skip
 
-    yield make
-    for emu in started:
-        emu.stop()
-    for emu in started:
-        assert not emu.failures, f"emulator failed: {emu.failures!r}"
+    yield from _started_emulators(build)

@@ -95,10 +95,15 @@ def decode_reference(board: MotorBoard, frame: Frame) -> tuple[int, list[int]]:
     if board.kind == "3ch":
         expect_dlc(frame, 6, f"reference to {board.name}")
         return 0, list(struct.unpack("<3h", frame.data))
+    return _decode_5ch_part(frame, f"reference to {board.name}")
+
+
+def _decode_5ch_part(frame: Frame, what: str) -> tuple[int, list[int]]:
+    """(first channel, counts) of one part of a 5-channel frame, told apart by its DLC."""
     for first, n in PARTS_5CH:
         if frame.dlc == 2 * n:
             return first, list(struct.unpack(f"<{n}h", frame.data))
-    raise FrameError(f"reference to {board.name} (CAN id 0x{frame.can_id:03X}): DLC {frame.dlc}, expected 6 or 4")
+    raise FrameError(f"{what} (CAN id 0x{frame.can_id:03X}): DLC {frame.dlc}, expected 6 or 4")
 
 
 def encoder_parts(board: MotorBoard) -> int:
@@ -127,10 +132,7 @@ def decode_encoder(board: MotorBoard, frame: Frame) -> tuple[int, list[int]]:
     if board.kind == "3ch":
         expect_dlc(frame, 6, f"encoder reply from {board.name}")
         return 0, list(struct.unpack("<3h", frame.data))
-    for first, n in PARTS_5CH:
-        if frame.dlc == 2 * n:
-            return first, list(struct.unpack(f"<{n}h", frame.data))
-    raise FrameError(f"encoder reply from {board.name} (CAN id 0x{frame.can_id:03X}): DLC {frame.dlc}, expected 6 or 4")
+    return _decode_5ch_part(frame, f"encoder reply from {board.name}")
 
 
 @dataclass(frozen=True)
