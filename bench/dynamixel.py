@@ -14,6 +14,13 @@ Three clients per protocol:
   ``os.read`` of the reply bytes, nothing checked — what the pty, the
   emulator and the scheduler leave for any Python client on this machine.
 
+Under protocol 1.0 the same clients also run against ``pty_floor.c``'s chain
+(compiled with ``cc`` when one is installed): a C process on a pty that
+models the same wire time and busy-waits it, answering every READ with a valid
+status frame. It separates the client's share of the gap from the Python
+emulator's; the C program's own client (``C floor``) is what the pty and the
+scheduler leave when neither side runs Python.
+
 The clients take turns in slices of a few cycles, so a load change on a
 shared machine hits all of them alike. Printed per protocol and client: the
 achieved rate (cycles / wall time) and its share of the ceiling, the share
@@ -25,6 +32,9 @@ than its wire time can only be a reply to an earlier request; such cycles are
 counted and reported, since they void the figures.
 
     python bench/dynamixel.py [--seconds 3] [--protocol 1 2]
+
+(The C floor runs on its own after the turns of the others; ``cc`` is
+Debian's gcc here, and the rows are left out without one.)
 """
 
 from __future__ import annotations
@@ -32,9 +42,12 @@ from __future__ import annotations
 import argparse
 import os
 import select
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -58,6 +71,37 @@ def start_emulator(protocol: int) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                             text=True)  # fmt: skip
     return proc, proc.stdout.readline().strip()
+
+
+def build_c_chain(workdir: str) -> str | None:
+    """Compile ``pty_floor.c`` into ``workdir``; its path, or None without a C compiler."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None
+    binary = os.path.join(workdir, "pty_floor")
+    source = Path(__file__).with_name("pty_floor.c")
+    done = subprocess.run([cc, "-O2", "-o", binary, str(source), "-lutil"], capture_output=True, text=True)
+    return binary if done.returncode == 0 else None
+
+
+def c_sizes() -> list[str]:
+    """``pty_floor`` arguments of the protocol 1.0 cycle: servos, goal bytes, position bytes."""
+    return [str(len(IDS)), str(RX28["goal_position"].size), str(RX28["present_position"].size)]
+
+
+def start_c_chain(binary: str) -> tuple[subprocess.Popen, str]:
+    """The C chain serving a pty in a child process; returns it and its port path."""
+    proc = subprocess.Popen([binary, "1", *c_sizes(), "serve"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True)  # fmt: skip
+    return proc, proc.stdout.readline().strip()
+
+
+def c_floor(binary: str, seconds: float) -> tuple[float, float]:
+    """Median and mean cycle time [s] of the C program's own client and chain."""
+    cycles = max(int(seconds * ceiling(1)), 100)  # `seconds` or more
+    out = subprocess.run([binary, str(cycles), *c_sizes(), "block"], capture_output=True, text=True, check=True)
+    median, mean = (float(x) * 1e-6 for x in out.stdout.split())
+    return median, mean
 
 
 def frames(protocol: int) -> tuple[bytes, bytes, int]:
@@ -174,6 +218,27 @@ def measure(cycles: dict, seconds: float) -> dict[str, tuple[np.ndarray, float]]
     return {name: (np.array(t), cpu[name] / len(t)) for name, t in times.items()}
 
 
+def run_protocol(protocol: int, seconds: float, chain: str | None) -> dict[tuple[str, str], tuple]:
+    """Per (emulator, client): cycle times, CPU per cycle and failures, all clients taking turns."""
+    runs = [("python", name) for name in CLIENTS]
+    if protocol == 1 and chain is not None:
+        runs += [("C chain", "conductor"), ("C chain", "pty floor")]
+    emulators, cycles, closers = [], {}, []
+    try:
+        for kind, name in runs:
+            emulators.append(start_emulator(protocol) if kind == "python" else start_c_chain(chain))
+            cycles[kind, name], close = CLIENTS[name](emulators[-1][1], protocol)
+            closers.append(close)
+        results = measure(cycles, seconds)
+    finally:
+        for close in closers:
+            close()
+        for proc, _ in emulators:
+            proc.terminate()
+            proc.wait(timeout=10)
+    return {key: (times, cpu, cycles[key].failed()) for key, (times, cpu) in results.items()}
+
+
 def main(argv: list[str]) -> int:
     """Run the comparison and print one table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -183,33 +248,29 @@ def main(argv: list[str]) -> int:
     fine_timer_slack()  # as the driver does in configure()
     print(f"{time.strftime('%Y-%m-%d %H:%M')}, load average {os.getloadavg()[0]:.2f} "
           f"on {os.cpu_count()} CPUs")  # fmt: skip
-    print(f"{'protocol':>8} {'client':>13} {'rate Hz':>8} {'ceiling':>8} {'of ceiling':>10} {'at median':>9}"
-          f" {'CPU ms/cycle':>12} {'failed':>6}")  # fmt: skip
-    for protocol in args.protocol:
-        emulators, cycles, closers = [], {}, []
-        try:
-            for name, make in CLIENTS.items():
-                emulators.append(start_emulator(protocol))
-                cycles[name], close = make(emulators[-1][1], protocol)
-                closers.append(close)
-            results = measure(cycles, args.seconds)
-        finally:
-            for close in closers:
-                close()
-            for proc, _ in emulators:
-                proc.terminate()
-                proc.wait(timeout=10)
-        top = ceiling(protocol)
-        for name, (times, cpu) in results.items():
-            rate = len(times) / times.sum()
-            median = 1.0 / np.median(times)
-            print(f"{protocol:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%} {median / top:9.1%}"
-                  f" {cpu * 1e3:12.3f} {cycles[name].failed():6d}")  # fmt: skip
-            impossible = int(np.count_nonzero(times < 1.0 / top))
-            if impossible:  # replies answering an earlier request: the figures above are void
-                print(f"{'':>8} {name}: {impossible} cycles shorter than their wire time (stale replies)")
-        ratio = results["dynamixel-sdk"][1] / results["conductor"][1]
-        print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.1f}x")
+    print(f"{'protocol':>8} {'emulator':>8} {'client':>13} {'rate Hz':>8} {'ceiling':>8} {'of ceiling':>10}"
+          f" {'at median':>9} {'CPU ms/cycle':>12} {'failed':>6}")  # fmt: skip
+    with tempfile.TemporaryDirectory() as workdir:
+        chain = build_c_chain(workdir)
+        if chain is None:
+            print("no C compiler: the C chain rows are left out")
+        for protocol in args.protocol:
+            results = run_protocol(protocol, args.seconds, chain)
+            top = ceiling(protocol)
+            for (kind, name), (times, cpu, failed) in results.items():
+                rate = len(times) / times.sum()
+                median = 1.0 / np.median(times)
+                print(f"{protocol:>8} {kind:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%}"
+                      f" {median / top:9.1%} {cpu * 1e3:12.3f} {failed:6d}")  # fmt: skip
+                impossible = int(np.count_nonzero(times < 1.0 / top))
+                if impossible:  # replies answering an earlier request: the figures above are void
+                    print(f"{'':>8} {name}: {impossible} cycles shorter than their wire time (stale replies)")
+            if protocol == 1 and chain is not None:
+                median, mean = c_floor(chain, args.seconds)
+                print(f"{protocol:>8} {'C chain':>8} {'C floor':>13} {1.0 / mean:8.1f} {top:8.1f}"
+                      f" {1.0 / mean / top:10.1%} {1.0 / median / top:9.1%}")  # fmt: skip
+            ratio = results["python", "dynamixel-sdk"][1] / results["python", "conductor"][1]
+            print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.1f}x")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -1,7 +1,7 @@
 """After a stall longer than the reply timeout, the bus must not answer requests with stale replies.
 
 The protocol has no sequence numbers: a reply that arrives after its request timed
-out looks like the answer to the next request. The bus drains the line after a
+out looks like the answer to the next request. The bus drains the line before a
 retry; without that it stays one request behind for the rest of the run.
 """
 

@@ -10,7 +10,9 @@ when it comes; a chain of replies is slept through but its last
 :data:`WAKE_EARLY`. Transactions without variable content (READ, SYNC_READ,
 BULK_READ, PING) are encoded once and cached with their reply sizes and
 timeouts: a protocol 1.0 tick is 22 READs, and the Python between a reply and
-the next instruction is dead bus time.
+the next instruction is dead bus time. For the same reason a block of READs
+sends each READ as soon as the previous reply is in and parses that reply
+while the next one is on the line (:meth:`DynamixelBus.read_block`).
 """
 
 from __future__ import annotations
@@ -170,35 +172,35 @@ class DynamixelBus:
 
         return self._transact(plan(list(ids)), plan)
 
-    def _transact(self, plan: _Plan, replan=None) -> dict[int, Packet]:
-        """Run a planned transaction with retries; ``replan(ids)`` plans the ids still missing (else: resend)."""
+    def _transact(self, plan: _Plan, replan=None, tried: int = 0, corrupt: int = 0) -> dict[int, Packet]:
+        """Run a planned transaction with retries; ``replan(ids)`` plans the ids still missing (else: resend).
+
+        ``tried`` attempts were made elsewhere (:meth:`_read_each`) and count against the retries, as do
+        the ``corrupt`` frames they saw.
+        """
         ids = plan.sizes
         with self._lock:
             results: dict[int, Packet] = {}
-            corrupt = 0
             flagged = False  # a reply carries error flags
-            for attempt in range(self.retries + 1):
+            for attempt in range(tried, self.retries + 1):
                 if attempt:
                     self.stats.retries += 1
+                    self._drain(plan.timeout)  # late replies to the failed attempt must not answer this one
                     if replan is not None:
                         plan = replan([i for i in ids if i not in results])
                 got, bad = self._exchange(plan)
                 corrupt += bad
                 for servo_id, packet in got.items():
-                    error = packet.params[0]
-                    if error:
-                        if status_error.decode(self.protocol, error).transient:
-                            corrupt += 1  # the servo saw a garbled instruction
-                            continue
-                        flagged = True
-                    elif len(packet.params) != 1 + ids[servo_id]:
-                        corrupt += 1  # a clean reply of the wrong size
+                    verdict = self._verdict(packet, ids[servo_id])
+                    if verdict is None:
+                        corrupt += 1
                         continue
+                    flagged |= verdict
                     results[servo_id] = packet
                 if len(results) == len(ids):
                     break
-            if attempt:
-                self._drain(plan.timeout)
+            else:
+                self._drain(plan.timeout)  # nor answer the next request
         if len(results) < len(ids):
             missing = tuple(i for i in ids if i not in results)
             attempts = self.retries + 1
@@ -213,11 +215,21 @@ class DynamixelBus:
             self._check_errors(plan.what, results)
         return results
 
+    def _verdict(self, packet: Packet, size: int) -> bool | None:
+        """Whether a reply carries error flags (True), is clean (False) or must be retried (None).
+
+        Retried: a transient error (the servo saw a garbled instruction) or a clean reply of the wrong size.
+        """
+        error = packet.params[0]
+        if error:
+            return None if status_error.decode(self.protocol, error).transient else True
+        return False if len(packet.params) == 1 + size else None
+
     def _drain(self, quiet: float) -> None:
         """Discard input until the line has been quiet for ``quiet`` seconds (at most twice that).
 
-        After a retry, the replies to the attempt that timed out may still come; read as answers to
-        the next request they would put the bus one request behind for good.
+        Before a retry and after a transaction that failed, the replies to the attempt that timed out
+        may still come; read as answers to the next request they would put the bus one request behind.
         """
         now = time.perf_counter()
         until, limit = now + quiet, now + 2 * quiet
@@ -296,13 +308,64 @@ class DynamixelBus:
         """READ ``size`` bytes from ``address`` of ``device_id``."""
         if self.status_return_level < 1:
             raise ValueError(f"servo {device_id}: status return level 0 means READ is never answered")
+        return self._transact(self._read_plan(device_id, address, size))[device_id].data
+
+    def _read_plan(self, device_id: int, address: int, size: int) -> _Plan:
+        """The cached plan of a READ."""
         key = ("read", device_id, address, size)
-        plan = self._plans.get(key)  # the hot path of a protocol 1.0 tick: no closure, no checks once cached
+        plan = self._plans.get(key)
         if plan is None:
             check_id(device_id, self.codec.max_id, allow_broadcast=False)
             frame = self.codec.encode(device_id, Instruction.READ, self._addr(address, size))
             plan = self._plans[key] = self._plan(f"READ({address}, {size})", frame, {device_id: size})
-        return self._transact(plan)[device_id].data
+        return plan
+
+    def _read_each(self, address: int, size: int, ids: Sequence[int]) -> list[bytes]:
+        """One READ per servo, each sent the moment the previous reply is complete.
+
+        The reply to READ k is parsed while READ k+1 is on the line, so the
+        Python of a turn is off the bus's critical path. A reply that is late,
+        corrupt or of the wrong size goes through :meth:`read`'s retries (this
+        attempt counted); flagged replies raise as one transaction's would.
+        """
+        plans = [self._read_plan(i, address, size) for i in ids]
+        got: list[Packet | None] = [None] * len(plans)
+        corrupt = [0] * len(plans)
+        port, parser, stats = self.port, self._parser, self.stats
+        with self._lock:
+            start = self._transmit(plans[0].frame)
+            for k, plan in enumerate(plans):
+                deadline, want = start + plan.timeout, plan.total - parser.pending
+                chunk = port.read(want, deadline)
+                while len(chunk) < want:
+                    more = port.read(want - len(chunk), deadline)
+                    if not more and time.perf_counter() >= deadline:
+                        break
+                    chunk += more
+                self._line_free = 0.0
+                if len(chunk) < want:  # timed out: the next transmit discards what comes late
+                    self._dirty = True
+                    stats.timeouts += 1
+                if k + 1 < len(plans):
+                    start = self._transmit(plans[k + 1].frame)
+                stats.bytes_received += len(chunk)
+                before = parser.corrupt
+                for packet in parser.feed(chunk):
+                    if packet.id == ids[k] and got[k] is None:
+                        got[k] = packet
+                corrupt[k] = parser.corrupt - before
+                stats.corrupt += corrupt[k]
+        results: dict[int, Packet] = {}
+        flagged = False
+        for k, packet in enumerate(got):
+            verdict = None if packet is None else self._verdict(packet, size)
+            if verdict is None:
+                packet = self._transact(plans[k], tried=1, corrupt=corrupt[k] + (packet is not None))[ids[k]]
+            flagged |= bool(verdict)
+            results[ids[k]] = packet
+        if flagged:
+            self._check_errors(plans[0].what, results)
+        return [results[i].data for i in ids]
 
     def write(self, device_id: int, address: int, data: bytes) -> None:
         """WRITE ``data`` at ``address`` of ``device_id`` (or broadcast); waits for the reply if one comes."""
@@ -389,4 +452,6 @@ class DynamixelBus:
         if self.protocol == 2:
             replies = self.sync_read(address, size, ids)
             return np.frombuffer(b"".join(replies[i] for i in ids), np.uint8).reshape(len(ids), size)
-        return np.frombuffer(b"".join(self.read(i, address, size) for i in ids), np.uint8).reshape(len(ids), size)
+        if self.status_return_level < 1:
+            raise ValueError(f"servos {list(ids)}: status return level 0 means READ is never answered")
+        return np.frombuffer(b"".join(self._read_each(address, size, ids)), np.uint8).reshape(len(ids), size)

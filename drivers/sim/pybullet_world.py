@@ -7,9 +7,27 @@ force = the joint's torque limit) whose per-step update
 ``v⁺ = kp'·(target − q)/dt + (1 − kd')·v`` is given
 ``kp' = kp·dt²/I`` and ``kd' = kd·dt/I``, with ``I`` the joint's inertia at the
 home pose plus the armature of :mod:`~conductor_drivers.sim.gains`. Moving
-freely, a joint then follows MuJoCo's armature-loaded PD step for step; under a
-load the constraint holds its target exactly (stiffer than the PD, which sags
-by load / kp) until the torque limit.
+freely, a joint then follows MuJoCo's armature-loaded PD step for step.
+
+Servo compliance. The constraint alone would hold its target exactly under any load
+below the torque limit, while the PD settles at ``q = target − τ/kp``. Rigid
+legs make a foot's pressure a matter of millimetres of pose error: in double
+support the load split is set by the closed chain, not by the stabilizer; a
+landing foot, not lowered by the stance leg's give, touches down late and hard;
+a loaded stance foot rocks onto a sole edge (DRC-Hubo on stairs: ZMP inside 97.3 %,
+and 7.8 % with 200 solver iterations, which stiffen the servos further). Every
+physics step therefore moves each motor's target by ``−τ̂/kp``, ``τ̂`` the
+motor's torque low-passed with the time constant of the unloaded servo
+(``1/ω``, ω = 2π·SERVO_FREQUENCY): at rest a joint sags by load / kp as the PD does
+(the motor's torque then also accelerates the link, so a swinging joint lags by
+its own inertia once more than the PD).
+
+Contacts. Bullet's rigid contacts give a landing foot an impulse of several
+body weights in one step and make a lifting foot chatter at the threshold of
+contact. The terrain gets the compliance of MuJoCo's default soft contact instead:
+standing, the robot sinks :data:`CONTACT_SINK` (MuJoCo: 0.45 mm for DRC-Hubo),
+critically damped on its own mass, the stiffness shared by the
+:data:`CONTACT_POINTS` corners of two soles.
 
 F/T sensors read the reaction of the joint just above the sensor link (for a
 foot: the weld of the sole plate to the ankle roll link) with
@@ -22,6 +40,7 @@ them 1 kg).
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -32,7 +51,7 @@ from conductor.platform import Platform
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
 from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
-from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.gains import SERVO_FREQUENCY, JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
 
@@ -45,6 +64,12 @@ TERRAIN_COLLISION_GROUP = 4
 RAY_TOP = 50.0
 #: Camera clipping planes [m].
 CAMERA_NEAR, CAMERA_FAR = 0.01, 30.0
+#: Static sinkage of the standing robot into the terrain [m].
+CONTACT_SINK = 0.0005
+#: Contact points the standing robot's weight shares (four corners of each sole).
+CONTACT_POINTS = 8
+#: Time constant of the low-pass on the motor torques that sets the servos' sag [s].
+SAG_TIME_CONSTANT = 1.0 / (2.0 * math.pi * SERVO_FREQUENCY)
 
 
 class PybulletWorld(SimWorld):
@@ -112,10 +137,23 @@ class PybulletWorld(SimWorld):
             self._call(p.resetJointState, self.robot, joint, q)
         for sensor in platform.sensors_of("ft"):
             self._call(p.enableJointForceTorqueSensor, self.robot, self._sensor_joint(sensor.link), True)
+        self._sag_torque = np.zeros(len(self._joints))  # low-passed motor torques τ̂ [N·m]
+        self._sag_alpha = 1.0 - math.exp(-self.timestep / SAG_TIME_CONSTANT)
         self._masses = np.array([self._call(p.getDynamicsInfo, self.robot, i)[0] for i in [-1] + self._all_links])
         self.mass = float(self._masses.sum())
+        self._soften_terrain()
         self._set_servo_gains()
         self._apply_servos()
+
+    def _soften_terrain(self) -> None:
+        """Terrain contact stiffness and damping from the robot's mass (see the module docstring)."""
+        stiffness = self.mass * self.world.gravity / CONTACT_SINK
+        damping = 2.0 * math.sqrt(stiffness * self.mass)
+        for body in self._terrain:
+            self._call(
+                p.changeDynamics, body, -1,
+                contactStiffness=stiffness / CONTACT_POINTS, contactDamping=damping / CONTACT_POINTS,
+            )  # fmt: skip
 
     def _add_solid(self, solid) -> int:
         half = solid.half_size.tolist()
@@ -191,10 +229,13 @@ class PybulletWorld(SimWorld):
         self._velocity_gains = (self.gains.kd * dt / inertia).tolist()
 
     def _apply_servos(self) -> None:
+        """Motor targets moved by the sag ``−τ̂/kp``; a disabled joint gets zero force and no sag."""
         forces = np.where(self.pd.enabled, self.gains.torque_limit, 0.0)
+        self._sag_torque[~self.pd.enabled] = 0.0
+        targets = self.pd.targets - self._sag_torque / self.gains.kp
         self._call(
             p.setJointMotorControlArray, self.robot, self._joints, p.POSITION_CONTROL,
-            targetPositions=self.pd.targets.tolist(), targetVelocities=[0.0] * len(self._joints),
+            targetPositions=targets.tolist(), targetVelocities=[0.0] * len(self._joints),
             forces=forces.tolist(), positionGains=self._position_gains, velocityGains=self._velocity_gains,
         )  # fmt: skip
 
@@ -237,12 +278,16 @@ class PybulletWorld(SimWorld):
         self._apply_servos()
 
     def _step(self, steps: int) -> None:
-        for _ in range(steps - 1):
+        for k in range(steps):
+            last = k == steps - 1
+            if last:
+                previous = {link: self._link_velocity(link)[0] for link in self._imu_links}
             self._call(p.stepSimulation)
-        if steps:
-            previous = {link: self._link_velocity(link)[0] for link in self._imu_links}
-            self._call(p.stepSimulation)
-            self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
+            torque = np.array([s[3] for s in self._call(p.getJointStates, self.robot, self._joints)])
+            self._sag_torque += self._sag_alpha * (torque - self._sag_torque)
+            self._apply_servos()
+            if last:
+                self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measured (positions [rad], velocities [rad/s], motor torques [N·m])."""
