@@ -37,8 +37,8 @@ OVER_BAR = ("the planner rejects it before the robot moves: the follower lifts s
             "docs/walking.md)")
 #: Known failures: (platform, simulator, scenario) -> reason.
 KNOWN = {
-    ("mini_hubo", "mujoco", "box"): OVER_BAR,
-    ("mini_hubo", "pybullet", "box"): OVER_BAR,
+    ("mini_hubo", "mujoco", "bar"): OVER_BAR,
+    ("mini_hubo", "pybullet", "bar"): OVER_BAR,
     ("drc_hubo", "pybullet", "stairs"): "PyBullet: the stance foot on a tread loses contact for 30-50 ms during "
                                         "the follower's step-up; the ZMP is inside the polygon for about 97 % "
                                         "of the samples",
@@ -64,7 +64,12 @@ def scenario(name: str, platform_name: str) -> list[str]:
         return [*slow, "script.steps=14", "script.step_to=true", f"script.stride={stride:.4f}", "world.terrain.kind=stairs",
                 f"world.terrain.stairs.rise={height}", f"world.terrain.stairs.run={tread:.4f}",
                 "world.terrain.stairs.landing=0", f"world.terrain.stairs.start_x={stride:.4f}"]
-    if name == "box":  # a bar MARGIN soles long between the start stance and the first foothold
+    if name == "box":  # thesis Fig. 4.8: onto a box one tread long, then down its far side, one step-to pair each
+        stride = tread / 2.0
+        box = f"{{x: {tread:.4f}, y: 0, length: {tread:.4f}, width: 1.0, height: {height}}}"
+        return [*slow, "script.steps=4", "script.step_to=true", f"script.stride={stride:.4f}",
+                "world.terrain.kind=boxes", f"world.terrain.boxes=[{box}]"]
+    if name == "bar":  # over a bar MARGIN soles long between the start stance and the first foothold
         bar = MARGIN * sole
         stride = (sole + bar + 2.0 * MARGIN * sole) / 2.0
         box = f"{{x: {stride:.4f}, y: 0, length: {bar:.4f}, width: 1.0, height: {height}}}"
@@ -86,7 +91,7 @@ def walk(tmp_path: Path, config: str, overrides: list[str]) -> dict:
 
 CASES = [pytest.param(p, s, n, id=f"{p}-{s}-{n}",
                       marks=[pytest.mark.xfail(strict=True, reason=KNOWN[p, s, n])] if (p, s, n) in KNOWN else [])
-         for p in HEIGHTS for s in ("mujoco", "pybullet") for n in ("forward", "side", "turn", "stairs", "box")]
+         for p in HEIGHTS for s in ("mujoco", "pybullet") for n in ("forward", "side", "turn", "stairs", "box", "bar")]
 
 
 @pytest.mark.slow
