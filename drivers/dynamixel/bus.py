@@ -1,68 +1,25 @@
-"""A Dynamixel bus over pyserial: instructions out, status packets back.
+"""A Dynamixel bus over pyserial: the instructions of both protocols on :class:`~.transactions.Transactions`.
 
-One :class:`DynamixelBus` owns one port and speaks one protocol. Every
-transaction computes the bytes its replies will take, reads them against a
-deadline derived from :class:`~.timing.BusTiming` (counted from when the line
-is free of our earlier frames), retries what went missing (only the missing
-servos, for SYNC_READ and BULK_READ) a bounded number of times, then raises an
-error naming the servo ids. One reply is awaited in ``select``, which wakes
-when it comes; a chain of replies is slept through but its last
-:data:`WAKE_EARLY`. Transactions without variable content (READ, SYNC_READ,
-BULK_READ, PING) are encoded once and cached with their reply sizes and
-timeouts: a protocol 1.0 tick is 22 READs, and the Python between a reply and
-the next instruction is dead bus time. For the same reason a block of READs
-sends each READ as soon as the previous reply is in and parses that reply
-while the next one is on the line (:meth:`DynamixelBus.read_block`).
+PING and scan, READ, WRITE, REG_WRITE/ACTION, SYNC_WRITE, SYNC_READ and
+BULK_READ. A protocol 1.0 tick is 22 READs, and the Python between a reply and
+the next instruction is dead bus time: a block of READs sends each READ as soon
+as the previous reply is in and parses that reply while the next one is on the
+line (:meth:`DynamixelBus.read_block`).
 """
 
 from __future__ import annotations
 
-import threading
 import time
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from . import status_error
 from .errors import CorruptReplyError, NoReplyError, ServoStatusError
 from .packets import BROADCAST_ID, Instruction, Packet, check_id
-from .port import Port
-from .protocol import codec_for
-from .timing import BusTiming
-
-#: How long before a chain of replies should be complete the bus stops sleeping and waits
-#: in ``select`` [s]. ``time.sleep`` ends 20–60 µs late on the project's VM even with 1 ns
-#: timer slack; waking early costs a wake-up or two for replies still coming instead.
-WAKE_EARLY = 150e-6
+from .transactions import Plan, Transactions
 
 
-@dataclass(frozen=True)
-class _Plan:
-    """An encoded instruction and the replies it asks for, with their wire time and timeout."""
-
-    what: str
-    frame: bytes
-    sizes: dict[int, int]  # servo id → data bytes of its reply
-    lengths: dict[int, int]  # servo id → bytes of its status frame
-    total: int
-    expected: float
-    timeout: float
-
-
-@dataclass
-class BusStats:
-    """Counters since the bus opened (for ``Driver.metrics``)."""
-
-    transactions: int = 0
-    retries: int = 0
-    timeouts: int = 0
-    corrupt: int = 0
-    bytes_sent: int = 0
-    bytes_received: int = 0
-
-
-class DynamixelBus:
+class DynamixelBus(Transactions):
     """Instructions and replies on one serial bus.
 
     Args:
@@ -74,199 +31,6 @@ class DynamixelBus:
             2 everything, the factory default).
     """
 
-    def __init__(self, port: Port, protocol: int, timing: BusTiming, retries: int = 2, status_return_level: int = 2):
-        if retries < 0:
-            raise ValueError(f"bus retries must be >= 0, got {retries}")
-        self.port = port
-        self.codec = codec_for(protocol)
-        self.protocol = protocol
-        self.timing = timing
-        self.retries = retries
-        self.status_return_level = status_return_level
-        self.stats = BusStats()
-        self._parser = self.codec.parser(status=True)
-        self._lock = threading.Lock()
-        self._plans: dict[tuple, _Plan] = {}
-        self._dirty = False
-        self._line_free = 0.0  # perf_counter time our last frame leaves the line
-
-    # -- transactions ---------------------------------------------------------------------
-
-    def _plan(self, what: str, frame: bytes, sizes: dict[int, int]) -> _Plan:
-        """The plan of an encoded instruction answered by ``sizes`` (servo id → data bytes)."""
-        lengths = {i: self.codec.status_overhead + s for i, s in sizes.items()}
-        total = sum(lengths.values())
-        expected = self.timing.expected(len(frame), total, len(lengths))
-        timeout = self.timing.timeout(len(frame), total, len(lengths))
-        return _Plan(what, frame, sizes, lengths, total, expected, timeout)
-
-    def _cached(self, key: tuple, make) -> _Plan:
-        """The plan stored under ``key``, made by ``make()`` the first time."""
-        plan = self._plans.get(key)
-        if plan is None:
-            plan = self._plans[key] = make()
-        return plan
-
-    def _transmit(self, frame: bytes) -> float:
-        """Write ``frame``; returns when it starts on the line, after our earlier frames (``perf_counter``)."""
-        if self._dirty:
-            self.port.discard_input()
-            self._parser.reset()
-            self._dirty = False
-        now = time.perf_counter()  # before the write: the frame cannot reach the line sooner
-        self.port.write(frame)
-        self.stats.transactions += 1
-        self.stats.bytes_sent += len(frame)
-        return self._line_free if self._line_free > now else now
-
-    def _send(self, frame: bytes) -> None:
-        """Send a frame nobody answers."""
-        with self._lock:
-            self._line_free = self._transmit(frame) + self.timing.wire_time(len(frame))
-
-    def _exchange(self, plan: _Plan) -> tuple[dict[int, Packet], int]:
-        """Send the plan's frame; collect its status packets until all came or time ran out.
-
-        Returns the packets by id and the number of corrupt frames seen.
-        """
-        start = self._transmit(plan.frame)
-        port, parser, stats, lengths = self.port, self._parser, self.stats, plan.lengths
-        if not lengths:
-            self._line_free = start + self.timing.wire_time(len(plan.frame))
-            return {}, 0
-        deadline = start + plan.timeout
-        if len(lengths) > 1:
-            # Sleep through a chain of replies but its last part, so select wakes for few of them.
-            pause = start + plan.expected - WAKE_EARLY - time.perf_counter()
-            if pause > 0:
-                time.sleep(pause)
-        got: dict[int, Packet] = {}
-        corrupt_before = parser.corrupt
-        want = plan.total
-        while True:
-            chunk = port.read(max(want - parser.pending, 1), deadline)
-            if chunk:
-                stats.bytes_received += len(chunk)
-                for packet in parser.feed(chunk):
-                    if packet.id in lengths and packet.id not in got:
-                        got[packet.id] = packet
-                        want -= lengths[packet.id]
-                if len(got) == len(lengths):
-                    break
-            elif time.perf_counter() >= deadline:
-                break
-        self._line_free = 0.0  # the replies are in, or the deadline passed: the line is free now
-        corrupt = parser.corrupt - corrupt_before
-        if len(got) < len(lengths) or parser.pending:
-            self._dirty = True
-            stats.timeouts += len(got) < len(lengths)
-        stats.corrupt += corrupt
-        return got, corrupt
-
-    def _request(self, what: str, build, ids: Sequence[int], sizes: Sequence[int]) -> dict[int, Packet]:
-        """Run a transaction with retries; ``build(ids)`` encodes the frame for the ids still missing."""
-        size_of = dict(zip(ids, sizes))
-
-        def plan(missing: Sequence[int]) -> _Plan:
-            return self._plan(what, build(missing), {i: size_of[i] for i in missing})
-
-        return self._transact(plan(list(ids)), plan)
-
-    def _transact(self, plan: _Plan, replan=None, tried: int = 0, corrupt: int = 0) -> dict[int, Packet]:
-        """Run a planned transaction with retries; ``replan(ids)`` plans the ids still missing (else: resend).
-
-        ``tried`` attempts were made elsewhere (:meth:`_read_each`) and count against the retries, as do
-        the ``corrupt`` frames they saw.
-        """
-        ids = plan.sizes
-        with self._lock:
-            results: dict[int, Packet] = {}
-            flagged = False  # a reply carries error flags
-            for attempt in range(tried, self.retries + 1):
-                if attempt:
-                    self.stats.retries += 1
-                    self._drain(plan.timeout)  # late replies to the failed attempt must not answer this one
-                    if replan is not None:
-                        plan = replan([i for i in ids if i not in results])
-                got, bad = self._exchange(plan)
-                corrupt += bad
-                for servo_id, packet in got.items():
-                    verdict = self._verdict(packet, ids[servo_id])
-                    if verdict is None:
-                        corrupt += 1
-                        continue
-                    flagged |= verdict
-                    results[servo_id] = packet
-                if len(results) == len(ids):
-                    break
-            else:
-                self._drain(plan.timeout)  # nor answer the next request
-        if len(results) < len(ids):
-            missing = tuple(i for i in ids if i not in results)
-            attempts = self.retries + 1
-            who = ", ".join(str(i) for i in missing)
-            if corrupt:
-                raise CorruptReplyError(
-                    f"servo {who}: corrupt status replies to {plan.what} ({corrupt} bad frames, {attempts} attempts)",
-                    missing,
-                )
-            raise NoReplyError(f"servo {who}: no status reply to {plan.what} ({attempts} attempts)", missing)
-        if flagged:
-            self._check_errors(plan.what, results)
-        return results
-
-    def _verdict(self, packet: Packet, size: int) -> bool | None:
-        """Whether a reply carries error flags (True), is clean (False) or must be retried (None).
-
-        Retried: a transient error (the servo saw a garbled instruction) or a clean reply of the wrong size.
-        """
-        error = packet.params[0]
-        if error:
-            return None if status_error.decode(self.protocol, error).transient else True
-        return False if len(packet.params) == 1 + size else None
-
-    def _drain(self, quiet: float) -> None:
-        """Discard input until the line has been quiet for ``quiet`` seconds (at most twice that).
-
-        Before a retry and after a transaction that failed, the replies to the attempt that timed out
-        may still come; read as answers to the next request they would put the bus one request behind.
-        """
-        now = time.perf_counter()
-        until, limit = now + quiet, now + 2 * quiet
-        while now < limit:
-            chunk = self.port.read(4096, min(until, limit))
-            now = time.perf_counter()
-            if chunk:
-                self.stats.bytes_received += len(chunk)
-                until = now + quiet
-            elif now >= until:
-                break
-        self._parser.reset()
-        self._dirty = False
-
-    def _check_errors(self, what: str, results: dict[int, Packet]) -> None:
-        """Raise :class:`ServoStatusError` for the flagged replies, alarms first."""
-        bad = [(i, p) for i, p in results.items() if p.error]
-        bad.sort(key=lambda item: not status_error.decode(self.protocol, item[1].error).alarm)
-        servo_id, packet = bad[0]
-        status = status_error.decode(self.protocol, packet.error)
-        also = f" (also servo {', '.join(str(i) for i, _ in bad[1:])})" if len(bad) > 1 else ""
-        error = ServoStatusError(f"servo {servo_id}: {status} in reply to {what}{also}", servo_id, status, packet.data)
-        error.servo_ids = tuple(i for i, _ in bad)
-        raise error
-
-    def _replies_to(self, device_id: int, level: int) -> bool:
-        return device_id != BROADCAST_ID and self.status_return_level >= level
-
-    def _addr(self, address: int, size: int) -> bytes:
-        if self.protocol == 1:
-            if not (0 <= address <= 0xFF and 0 <= size <= 0xFF):
-                raise ValueError(f"protocol 1.0: address {address} / length {size} must fit one byte")
-            return bytes((address, size))
-        return address.to_bytes(2, "little") + size.to_bytes(2, "little")
-
-    # -- instructions ---------------------------------------------------------------------
-
     def ping(self, device_id: int) -> int | None:
         """PING ``device_id``; its model number (protocol 2.0 reply; protocol 1.0 reads address 0).
 
@@ -275,7 +39,7 @@ class DynamixelBus:
         check_id(device_id, self.codec.max_id, allow_broadcast=False)
         size = 3 if self.protocol == 2 else 0
 
-        def make() -> _Plan:
+        def make() -> Plan:
             return self._plan("PING", self.codec.encode(device_id, Instruction.PING), {device_id: size})
 
         reply = self._transact(self._cached(("ping", device_id), make))[device_id]
@@ -310,7 +74,7 @@ class DynamixelBus:
             raise ValueError(f"servo {device_id}: status return level 0 means READ is never answered")
         return self._transact(self._read_plan(device_id, address, size))[device_id].data
 
-    def _read_plan(self, device_id: int, address: int, size: int) -> _Plan:
+    def _read_plan(self, device_id: int, address: int, size: int) -> Plan:
         """The cached plan of a READ."""
         key = ("read", device_id, address, size)
         plan = self._plans.get(key)
@@ -413,8 +177,8 @@ class DynamixelBus:
             raise ValueError("protocol 1.0 has no SYNC_READ; use read() per servo or bulk_read()")
         head = self._addr(address, size)
 
-        def plan(missing: Sequence[int]) -> _Plan:
-            def make() -> _Plan:
+        def plan(missing: Sequence[int]) -> Plan:
+            def make() -> Plan:
                 frame = self.codec.encode(BROADCAST_ID, Instruction.SYNC_READ, head + bytes(missing))
                 return self._plan(f"SYNC_READ({address}, {size})", frame, dict.fromkeys(missing, size))
 
@@ -429,7 +193,7 @@ class DynamixelBus:
         if len(spec) != len(requests):
             raise ValueError("bulk_read: each servo id may appear once")
 
-        def make(missing: Sequence[int]) -> _Plan:
+        def make(missing: Sequence[int]) -> Plan:
             if self.protocol == 1:
                 params = b"\x00" + b"".join(bytes((spec[i][1], i, spec[i][0])) for i in missing)
             else:
@@ -437,7 +201,7 @@ class DynamixelBus:
             frame = self.codec.encode(BROADCAST_ID, Instruction.BULK_READ, params)
             return self._plan("BULK_READ", frame, {i: spec[i][1] for i in missing})
 
-        def plan(missing: Sequence[int]) -> _Plan:
+        def plan(missing: Sequence[int]) -> Plan:
             return self._cached(("bulk_read",) + tuple((i,) + spec[i] for i in missing), lambda: make(missing))
 
         ids = [i for i, _, _ in requests]

@@ -25,7 +25,7 @@ from conductor.errors import ConfigError, DriverError, SafetyError
 from conductor.platform import Platform
 from conductor.state import State
 
-from .bus import BusStats, DynamixelBus
+from .bus import DynamixelBus
 from .calibration import load_calibration
 from .errors import DynamixelError
 from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
@@ -34,6 +34,7 @@ from .models import RETURN_DELAY_UNIT
 from .port import Port, open_serial
 from .sensor_node import DATA_ADDRESS, NODE_TABLES, NodeData
 from .timing import BusTiming, fine_timer_slack
+from .transactions import BusStats
 
 log = logging.getLogger(__name__)
 
