@@ -20,16 +20,7 @@ from .transactions import Plan, Transactions
 
 
 class DynamixelBus(Transactions):
-    """Instructions and replies on one serial bus.
-
-    Args:
-        port: the byte transport (see :mod:`.port`).
-        protocol: 1 or 2.
-        timing: wire-time model used for timeouts.
-        retries: extra attempts after a missing or corrupt reply.
-        status_return_level: what the servos answer (0 PING only, 1 also READ,
-            2 everything, the factory default).
-    """
+    """Instructions and replies on one serial bus (arguments: those of :class:`~.transactions.Transactions`)."""
 
     def ping(self, device_id: int) -> int | None:
         """PING ``device_id``; its model number (protocol 2.0 reply; protocol 1.0 reads address 0).

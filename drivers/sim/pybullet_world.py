@@ -24,8 +24,9 @@ its own inertia once more than the PD).
 
 Contacts. Bullet's rigid contacts give a landing foot an impulse of several
 body weights in one step and make a lifting foot chatter at the threshold of
-contact. The terrain gets the compliance of MuJoCo's default soft contact instead:
-standing, the robot sinks :data:`CONTACT_SINK` (MuJoCo: 0.45 mm for DRC-Hubo),
+contact. The terrain gets a compliance of the order of MuJoCo's default soft
+contact instead: standing, the robot sinks :data:`CONTACT_SINK` (MuJoCo: 0.45 mm
+for DRC-Hubo; at 0.5 mm Mini-Hubo's feet chattered, 35 touchdowns counted for 21),
 critically damped on its own mass, the stiffness shared by the
 :data:`CONTACT_POINTS` corners of two soles.
 
@@ -65,7 +66,7 @@ RAY_TOP = 50.0
 #: Camera clipping planes [m].
 CAMERA_NEAR, CAMERA_FAR = 0.01, 30.0
 #: Static sinkage of the standing robot into the terrain [m].
-CONTACT_SINK = 0.0005
+CONTACT_SINK = 0.0002
 #: Contact points the standing robot's weight shares (four corners of each sole).
 CONTACT_POINTS = 8
 #: Time constant of the low-pass on the motor torques that sets the servos' sag [s].
