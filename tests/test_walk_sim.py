@@ -39,9 +39,6 @@ OVER_BAR = ("the planner rejects it before the robot moves: the follower lifts s
 KNOWN = {
     ("mini_hubo", "mujoco", "bar"): OVER_BAR,
     ("mini_hubo", "pybullet", "bar"): OVER_BAR,
-    ("drc_hubo", "pybullet", "stairs"): "PyBullet: the stance foot on a tread loses contact for 30-50 ms during "
-                                        "the follower's step-up; the ZMP is inside the polygon for about 97 % "
-                                        "of the samples",
 }
 
 
