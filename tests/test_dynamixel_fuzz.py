@@ -146,6 +146,7 @@ def test_bus_on_garbage_returns_or_raises_a_bus_error_in_bounded_time(protocol, 
             bus.sync_read(132, 4, [1, 2, 3])
         else:
             bus.read(1, 36, 2)
+            bus.read_block(36, 2, [1, 2, 3])  # pipelined READs
     except DynamixelError as exc:
         assert exc.servo_ids
     assert time.perf_counter() - start < 1.0
@@ -157,3 +158,13 @@ def test_bus_finds_the_reply_behind_garbage(protocol):
     reply = module.encode_status(1, 0, b"\x34\x12")
     bus = DynamixelBus(ScriptedPort(b"\x00\xff\x01" + reply, 3), protocol, BusTiming(1_000_000, latency=0.01))
     assert bus.read(1, 36, 2) == b"\x34\x12"
+
+
+def test_pipelined_reads_find_each_reply_behind_garbage():
+    """Protocol 1.0 ``read_block``: each reply is found behind line noise, with no retry to spare."""
+    module = MODULES[1]
+    replies = [module.encode_status(i, 0, bytes((i, 0x10 + i))) for i in (1, 2, 3)]
+    stream = b"\x00\xff\x01" + replies[0] + replies[1] + b"\x13\x37\xff" + replies[2]
+    bus = DynamixelBus(ScriptedPort(stream, 5), 1, BusTiming(1_000_000, latency=0.01), retries=0)
+    block = bus.read_block(36, 2, [1, 2, 3])
+    assert block.tolist() == [[1, 0x11], [2, 0x12], [3, 0x13]]

@@ -76,40 +76,24 @@ class DynamixelBus(Transactions):
         return plan
 
     def _read_each(self, address: int, size: int, ids: Sequence[int]) -> list[bytes]:
-        """One READ per servo, each sent the moment the previous reply is complete.
+        """One READ per servo, each sent the moment the previous reply is in.
 
-        The reply to READ k is parsed while READ k+1 is on the line, so the
-        Python of a turn is off the bus's critical path. A reply that is late,
-        corrupt or of the wrong size goes through :meth:`read`'s retries (this
-        attempt counted); flagged replies raise as one transaction's would.
+        Checking a reply and the retries wait until the block's replies are in,
+        so only the parse is between a reply and the next READ. A reply that is
+        missing, corrupt or of the wrong size goes through :meth:`read`'s
+        retries (this attempt counted); flagged replies raise as one
+        transaction's would.
         """
         plans = [self._read_plan(i, address, size) for i in ids]
         got: list[Packet | None] = [None] * len(plans)
         corrupt = [0] * len(plans)
-        port, parser, stats = self.port, self._parser, self.stats
         with self._lock:
             start = self._transmit(plans[0].frame)
             for k, plan in enumerate(plans):
-                deadline, want = start + plan.timeout, plan.total - parser.pending
-                chunk = port.read(want, deadline)
-                while len(chunk) < want:
-                    more = port.read(want - len(chunk), deadline)
-                    if not more and time.perf_counter() >= deadline:
-                        break
-                    chunk += more
-                self._line_free = 0.0
-                if len(chunk) < want:  # timed out: the next transmit discards what comes late
-                    self._dirty = True
-                    stats.timeouts += 1
+                replies, corrupt[k] = self._collect(plan, start)
                 if k + 1 < len(plans):
                     start = self._transmit(plans[k + 1].frame)
-                stats.bytes_received += len(chunk)
-                before = parser.corrupt
-                for packet in parser.feed(chunk):
-                    if packet.id == ids[k] and got[k] is None:
-                        got[k] = packet
-                corrupt[k] = parser.corrupt - before
-                stats.corrupt += corrupt[k]
+                got[k] = replies.get(ids[k])
         results: dict[int, Packet] = {}
         flagged = False
         for k, packet in enumerate(got):

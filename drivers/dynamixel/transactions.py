@@ -121,7 +121,10 @@ class Transactions:
 
         Returns the packets by id and the number of corrupt frames seen.
         """
-        start = self._transmit(plan.frame)
+        return self._collect(plan, self._transmit(plan.frame))
+
+    def _collect(self, plan: Plan, start: float) -> tuple[dict[int, Packet], int]:
+        """The status packets of the plan's frame, sent at ``start``, and the corrupt frames seen."""
         port, parser, stats, lengths = self.port, self._parser, self.stats, plan.lengths
         if not lengths:
             self._line_free = start + self.timing.wire_time(len(plan.frame))
