@@ -3,8 +3,8 @@
 PING and scan, READ, WRITE, REG_WRITE/ACTION, SYNC_WRITE, SYNC_READ and
 BULK_READ. A protocol 1.0 tick is 22 READs, and the Python between a reply and
 the next instruction is dead bus time: a block of READs sends each READ as soon
-as the previous reply is in and parses that reply while the next one is on the
-line (:meth:`DynamixelBus.read_block`).
+as the previous reply is in and checks the replies once all are
+(:meth:`DynamixelBus.read_block`).
 """
 
 from __future__ import annotations
