@@ -279,16 +279,19 @@ class PybulletWorld(SimWorld):
         self._apply_servos()
 
     def _step(self, steps: int) -> None:
-        for k in range(steps):
-            last = k == steps - 1
-            if last:
-                previous = {link: self._link_velocity(link)[0] for link in self._imu_links}
-            self._call(p.stepSimulation)
-            torque = np.array([s[3] for s in self._call(p.getJointStates, self.robot, self._joints)])
-            self._sag_torque += self._sag_alpha * (torque - self._sag_torque)
-            self._apply_servos()
-            if last:
-                self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
+        for _ in range(steps - 1):
+            self._physics_step()
+        if steps:
+            previous = {link: self._link_velocity(link)[0] for link in self._imu_links}
+            self._physics_step()
+            self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
+
+    def _physics_step(self) -> None:
+        """One Bullet step, then the servos' sag from the motor torques it produced."""
+        self._call(p.stepSimulation)
+        torque = np.array([s[3] for s in self._call(p.getJointStates, self.robot, self._joints)])
+        self._sag_torque += self._sag_alpha * (torque - self._sag_torque)
+        self._apply_servos()
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measured (positions [rad], velocities [rad/s], motor torques [N·m])."""
