@@ -90,7 +90,8 @@ def cycloid_com(timeline: Timeline, steps: StepTable, com_height: float, weight:
     after = (t >= end) & (t < end + period)
     fade_out = (1.0 - smoothstep((t - end) / period)) * -amp[-1] * np.sin(math.pi * (t - end) / period)
     sway = np.where(after, fade_out, sway)
-    n_axis = np.where((timeline.step < 0)[:, None], normal[0], np.where((timeline.step >= steps.n)[:, None], normal[-1], normal[k]))
+    after_last = np.where((timeline.step >= steps.n)[:, None], normal[-1], normal[k])
+    n_axis = np.where((timeline.step < 0)[:, None], normal[0], after_last)
     com = np.where(walking[:, None], forward, np.where((timeline.step < 0)[:, None], mid[0, :2], mid[-1, :2]))
     return com + sway[:, None] * n_axis
 

@@ -23,8 +23,8 @@ import numpy as np
 from conductor.algorithm import Algorithm
 from conductor.errors import StateError
 from conductor.model import RobotModel
-from conductor.rotations import quat_multiply, quat_to_matrix, yaw_of
 from conductor.platform import Platform
+from conductor.rotations import quat_multiply, quat_to_matrix, yaw_of
 from conductor.state import State, Variable
 from conductor_algorithms.zmp import combined_zmp
 

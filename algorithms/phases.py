@@ -177,6 +177,7 @@ def pelvis_height(stride: float | np.ndarray, leg_length: float, crouch: float, 
     """
     reach = (dx + leg_length) ** 2 - np.square(stride)
     if np.any(reach <= 0):
-        raise ValueError(f"pelvis_height: stride {np.max(np.abs(stride)):.4f} m exceeds the leg length {leg_length:.4f} m")
+        raise ValueError(f"pelvis_height: stride {np.max(np.abs(stride)):.4f} m exceeds the leg length "
+                         f"{leg_length:.4f} m")
     return np.sqrt(reach) + crouch
 

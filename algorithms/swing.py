@@ -26,7 +26,6 @@ import numpy as np
 from conductor_algorithms.footsteps import StepTable, wrap_angle
 from conductor_algorithms.phases import Timeline
 
-
 #: Fraction of the SSP without horizontal swing motion before passing higher terrain and after it.
 OBSTACLE_DELAY = 0.2
 

@@ -74,7 +74,8 @@ class WalkParams:
     preview: PreviewParams = field(default_factory=PreviewParams)
     foot_spacing: float | None = field(default=None, metadata={"min": 0.0, "max": 2.0})
     path: list[list[float]] = field(default_factory=list)
-    first_foot: Literal["auto", "left", "right"] = field(default="auto", metadata={"choices": ("auto", "left", "right")})
+    first_foot: Literal["auto", "left", "right"] = field(default="auto",
+                                                          metadata={"choices": ("auto", "left", "right")})
     step_to: bool = False
     torso_roll: float = field(default=0.0, metadata={"min": -30.0, "max": 30.0})
     torso_pitch: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
@@ -117,7 +118,7 @@ class WalkingRobot:
 
     @classmethod
     def from_platform(cls, platform: Platform, com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                      rate: float | None = None) -> "WalkingRobot":
+                      rate: float | None = None) -> WalkingRobot:
         """The walking facts of a platform (``com_offset`` from its model, e.g. ``RobotModel.com``)."""
         foot = platform.foot("left")
         return cls(platform.name, platform.legs, foot.length, foot.width, rate or platform.control_rate,

@@ -75,7 +75,8 @@ class Walking(Algorithm):
         if params is None or isinstance(params, Mapping):
             params = from_data(WalkParams, dict(params or {}), "walking")
         if online and params.planner not in ("preview", "combined"):
-            raise ConfigError(f"online: per-tick planning needs the preview or combined planner, not {params.planner!r}")
+            raise ConfigError("online: per-tick planning needs the preview or combined planner, "
+                              f"not {params.planner!r}")
         self.params = params
         self.robot = WalkingRobot.from_platform(platform, com_offset, rate)
         started = time.perf_counter()

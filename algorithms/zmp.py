@@ -13,7 +13,7 @@ ground on the foot, at the sensor origin, in the foot (sole) frame. Pure numpy.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -30,17 +30,17 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE] + [str(HERE.parent / "tests")]
 
-import can  # noqa: E402
-import cantools  # noqa: E402
-import numpy as np  # noqa: E402
-from hubo_can_fixtures import running_emulator  # noqa: E402
+import can
+import cantools
+import numpy as np
+from hubo_can_fixtures import running_emulator
 
-import conductor_drivers.hubo_can as hubo_can  # noqa: E402
-from conductor.driver import DriverContext  # noqa: E402
-from conductor.state import Schema, State  # noqa: E402
-from conductor_drivers.hubo_can import codec, commands, sensors  # noqa: E402
-from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions  # noqa: E402
-from conductor_drivers.hubo_can.state_map import board_maps, reference_frames  # noqa: E402
+import conductor_drivers.hubo_can as hubo_can
+from conductor.driver import DriverContext
+from conductor.state import Schema, State
+from conductor_drivers.hubo_can import codec, commands, sensors
+from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
+from conductor_drivers.hubo_can.state_map import board_maps, reference_frames
 
 PERIOD = 0.005
 DBC = Path(hubo_can.__file__).with_name("hubo.dbc")
@@ -89,7 +89,8 @@ def codec_bench(robot, seconds: float) -> None:
 
     ours_hz, peer_hz = rate(ours, seconds), rate(peer, seconds)
     print(f"codec, one DRC-Hubo cycle ({len(maps)} references, {len(replies) + len(ft) + 1} replies):")
-    print(f"  conductor {1e6 / ours_hz:8.1f} µs   cantools {1e6 / peer_hz:8.1f} µs   cantools/conductor x{ours_hz / peer_hz:.2f}")
+    print(f"  conductor {1e6 / ours_hz:8.1f} µs   cantools {1e6 / peer_hz:8.1f} µs   "
+          f"cantools/conductor x{ours_hz / peer_hz:.2f}")
 
 
 def sequential_cycle(robot, buses, db, maps, q) -> int:

@@ -69,7 +69,7 @@ def start_emulator(protocol: int) -> tuple[subprocess.Popen, str]:
     code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
     args = ["--protocol", str(protocol), "--ids", "1-22", "--baud", str(BAUD), "--return-delay-us", "0"]
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            text=True)  # fmt: skip
+                            text=True)
     return proc, proc.stdout.readline().strip()
 
 
@@ -92,7 +92,7 @@ def c_sizes() -> list[str]:
 def start_c_chain(binary: str) -> tuple[subprocess.Popen, str]:
     """The C chain serving a pty in a child process; returns it and its port path."""
     proc = subprocess.Popen([binary, "1", *c_sizes(), "serve"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            text=True)  # fmt: skip
+                            text=True)
     return proc, proc.stdout.readline().strip()
 
 
@@ -181,7 +181,10 @@ def floor_client(port_path: str, protocol: int):
     fd = ser.fd
     write, read, reply = frames(protocol)
     codec, pos = codec_for(protocol), TABLES[protocol]["present_position"]
-    reads = [codec.encode(i, Instruction.READ, bytes((pos.address, pos.size))) for i in IDS] if protocol == 1 else [read]
+    if protocol == 1:
+        reads = [codec.encode(i, Instruction.READ, bytes((pos.address, pos.size))) for i in IDS]
+    else:
+        reads = [read]
 
     def cycle():
         os.write(fd, write)
@@ -247,9 +250,9 @@ def main(argv: list[str]) -> int:
     args = ap.parse_args(argv)
     fine_timer_slack()  # as the driver does in configure()
     print(f"{time.strftime('%Y-%m-%d %H:%M')}, load average {os.getloadavg()[0]:.2f} "
-          f"on {os.cpu_count()} CPUs")  # fmt: skip
+          f"on {os.cpu_count()} CPUs")
     print(f"{'protocol':>8} {'emulator':>8} {'client':>13} {'rate Hz':>8} {'ceiling':>8} {'of ceiling':>10}"
-          f" {'at median':>9} {'CPU ms/cycle':>12} {'failed':>6}")  # fmt: skip
+          f" {'at median':>9} {'CPU ms/cycle':>12} {'failed':>6}")
     with tempfile.TemporaryDirectory() as workdir:
         chain = build_c_chain(workdir)
         if chain is None:
@@ -261,14 +264,14 @@ def main(argv: list[str]) -> int:
                 rate = len(times) / times.sum()
                 median = 1.0 / np.median(times)
                 print(f"{protocol:>8} {kind:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%}"
-                      f" {median / top:9.1%} {cpu * 1e3:12.3f} {failed:6d}")  # fmt: skip
+                      f" {median / top:9.1%} {cpu * 1e3:12.3f} {failed:6d}")
                 impossible = int(np.count_nonzero(times < 1.0 / top))
                 if impossible:  # replies answering an earlier request: the figures above are void
                     print(f"{'':>8} {name}: {impossible} cycles shorter than their wire time (stale replies)")
             if protocol == 1 and chain is not None:
                 median, mean = c_floor(chain, args.seconds)
                 print(f"{protocol:>8} {'C chain':>8} {'C floor':>13} {1.0 / mean:8.1f} {top:8.1f}"
-                      f" {1.0 / mean / top:10.1%} {1.0 / median / top:9.1%}")  # fmt: skip
+                      f" {1.0 / mean / top:10.1%} {1.0 / median / top:9.1%}")
             ratio = results["python", "dynamixel-sdk"][1] / results["python", "conductor"][1]
             print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.1f}x")
     print(f"load average after: {os.getloadavg()[0]:.2f}")

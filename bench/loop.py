@@ -68,7 +68,8 @@ def main() -> None:
     print(f"wall clock, mujoco, mini_hubo, 1 kHz for {args.seconds:.0f} s:")
     print(f"  achieved {loop['achieved_rate_hz']:.1f} Hz, lateness p50 {loop['lateness_ms']['p50']:.3f} ms "
           f"p99 {loop['lateness_ms']['p99']:.3f} ms max {loop['lateness_ms']['max']:.3f} ms, "
-          f"overruns {loop['overruns']} of {loop['ticks']}, re-phased {s['rephased_ticks']}, work p50 {loop['work_ms']['p50']:.3f} ms "
+          f"overruns {loop['overruns']} of {loop['ticks']}, re-phased {s['rephased_ticks']}, "
+          f"work p50 {loop['work_ms']['p50']:.3f} ms "
           f"p99 {loop['work_ms']['p99']:.3f} ms")
     print(f"\nlockstep, 200 Hz control, 1 kHz physics, {args.lockstep_seconds:.0f} s simulated:")
     print(f"  {'platform':<10} {'simulator':<9} {'conductor RTF':>13} {'bare sim RTF':>12} {'ratio':>6}")

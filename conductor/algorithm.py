@@ -9,7 +9,8 @@ error naming the variable and the platform. Algorithms never import a driver.
 from __future__ import annotations
 
 import abc
-from typing import Any, ClassVar, Sequence
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class Algorithm(abc.ABC):
         except StateError as exc:
             raise StateError(f"algorithm {self.name}: {exc}") from None
 
-    def start(self, state: State) -> None:
+    def start(self, state: State) -> None:  # noqa: B027 - optional hook, empty by default
         """Called once after the driver is active and the first read is in ``state``."""
 
     @abc.abstractmethod
@@ -60,7 +61,7 @@ class Algorithm(abc.ABC):
         """True when the algorithm's task has finished (ends the run early)."""
         return False
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, empty by default
         """Release resources (sessions, threads) at the end of the run, on every exit path."""
 
     def metrics(self) -> dict[str, Any]:

@@ -19,7 +19,8 @@ green for simulator ground truth.
 from __future__ import annotations
 
 import fnmatch
-from typing import Iterable, Protocol, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Protocol
 
 import numpy as np
 import rerun as rr

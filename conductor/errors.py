@@ -26,4 +26,31 @@ class FallDetected(ConductorError):
 
 
 class DriverError(ConductorError):
-    """Hardware or simulator fault; the message names the device (servo, board) and joints."""
+    """Hardware or simulator fault; the message names the device (servo, board) and joints.
+
+    The fields behind the message travel with it, so ``summary.json`` can carry the
+    fault as data (:attr:`fault`), not only as text.
+
+    Args:
+        message: the whole human message.
+        kind: short machine name of the fault (``no_reply``, ``status``, ``bus_off``, ...).
+        device: what failed: ``"servo 6"``, ``"board EJMC2 on bus 0"``, ``"mujoco"``.
+        ids: device ids concerned (servo ids, board numbers).
+        joints: joint names concerned.
+        hint: what to check (port, baud, power, ``conductor emulate ...``).
+    """
+
+    def __init__(self, message: str, *, kind: str = "driver", device: str | None = None,
+                 ids: tuple[int, ...] = (), joints: tuple[str, ...] = (), hint: str | None = None):
+        super().__init__(message)
+        self.kind = kind
+        self.device = device
+        self.ids = tuple(ids)
+        self.joints = tuple(joints)
+        self.hint = hint
+
+    @property
+    def fault(self) -> dict:
+        """The fault as JSON-ready fields: kind, device, ids, joints, hint, message."""
+        return {"kind": self.kind, "device": self.device, "ids": list(self.ids), "joints": list(self.joints),
+                "hint": self.hint, "message": str(self)}

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 from conductor.algorithm import Algorithm
 from conductor.driver import Driver

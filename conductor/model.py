@@ -8,7 +8,8 @@ every query of the same tick (``com`` then ``foot_pose`` twice costs one pass).
 
 from __future__ import annotations
 
-from typing import Literal, Sequence
+from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin

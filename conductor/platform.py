@@ -131,7 +131,7 @@ class Platform:
         names = [j.name for j in self.joints]
         if len(set(names)) != len(names):
             raise ValueError(f"platform {self.name}: duplicate joint names")
-        for joint, value in self.home.items():
+        for joint in self.home:
             if joint not in names:
                 raise ValueError(f"platform {self.name}: home pose names unknown joint {joint!r}")
 

@@ -23,8 +23,7 @@ import numpy as np
 from conductor import registry
 from conductor.config import RunConfig
 from conductor.driver import Driver, DriverContext
-from conductor.errors import (ConductorError, ConfigError, DriverError, FallDetected, PluginError,
-                              SafetyError)
+from conductor.errors import ConductorError, ConfigError, DriverError, FallDetected, PluginError, SafetyError
 from conductor.loop import run_loop, stage_names
 from conductor.platform import Platform
 from conductor.recording import Recorder

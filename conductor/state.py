@@ -19,8 +19,8 @@ Naming (see ``docs/state-variables.md``):
 from __future__ import annotations
 
 import fnmatch
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -49,7 +49,7 @@ IMU_FIELDS = (
     ("qw", "1"), ("qx", "1"), ("qy", "1"), ("qz", "1"),
     ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"),
     ("ax", "m/s^2"), ("ay", "m/s^2"), ("az", "m/s^2"),
-)  # fmt: skip
+)
 DERIVED = (
     Variable("zmp.x", "m", "ZMP from ankle F/T, world frame"),
     Variable("zmp.y", "m", "ZMP from ankle F/T, world frame"),
@@ -85,7 +85,7 @@ class Schema:
             self._index[var.name] = i
 
     @classmethod
-    def for_platform(cls, platform: Platform, extra: Iterable[Variable] = ()) -> "Schema":
+    def for_platform(cls, platform: Platform, extra: Iterable[Variable] = ()) -> Schema:
         """The platform's variables followed by ``extra`` (driver and algorithm outputs)."""
         extra = [v for v in extra if v.name not in {p.name for p in platform_variables(platform)}]
         unique = list({v.name: v for v in extra}.values())

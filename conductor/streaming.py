@@ -28,8 +28,9 @@ import json
 import struct
 import time
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import zenoh
@@ -115,7 +116,7 @@ class StreamHeader:
                            "schema_id": self.schema_id}).encode()
 
     @classmethod
-    def from_json(cls, data: bytes) -> "StreamHeader":
+    def from_json(cls, data: bytes) -> StreamHeader:
         """Parse a header; raises ``ValueError`` naming a missing field or a foreign format."""
         obj = json.loads(data)
         if obj.get("format") != FORMAT:
@@ -286,7 +287,7 @@ class StateSubscriber:
         if not self.session.is_closed():
             self.session.close()
 
-    def __enter__(self) -> "StateSubscriber":
+    def __enter__(self) -> StateSubscriber:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -78,7 +78,7 @@ class Limits:
         if not self.lower < self.upper:
             raise ValueError(f"limits: lower {self.lower} >= upper {self.upper}")
 
-    def mirrored(self) -> "Limits":
+    def mirrored(self) -> Limits:
         """Limits of the mirror joint (roll and yaw axes flip sign across the sagittal plane)."""
         return Limits(-self.upper, -self.lower, self.velocity, self.effort)
 

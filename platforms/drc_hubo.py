@@ -72,7 +72,7 @@ SPEC = HumanoidSpec(
         "torso": 7.50, "shoulder_pitch": 0.65, "shoulder_roll": 0.41, "upper_arm": 1.16,
         "forearm": 0.44, "wrist_yaw": 0.54, "wrist_pitch": 0.10, "wrist_roll": 0.17, "hand": 0.50,
         "head": 0.37, "camera": 0.05,
-    },  # fmt: skip
+    },
     total_mass=48.0,
 )
 

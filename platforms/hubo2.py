@@ -79,7 +79,7 @@ SPEC = HumanoidSpec(
         "torso": 7.50, "shoulder_pitch": 0.65, "shoulder_roll": 0.41, "upper_arm": 1.16,
         "forearm": 0.44, "wrist_yaw": 0.54, "wrist_pitch": 0.10, "hand": 0.30, "finger": 0.02,
         "neck_yaw": 0.10, "neck_pitch": 0.05, "head": 0.27, "camera": 0.05,
-    },  # fmt: skip
+    },
     total_mass=42.0,
 )
 

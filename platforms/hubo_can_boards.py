@@ -172,7 +172,8 @@ class HuboCanTable:
             if board is None:
                 raise ValueError(f"{self.robot}: joint {j.joint} names unknown board {j.board!r}")
             if not 0 <= j.channel < board.channels:
-                raise ValueError(f"{self.robot}: joint {j.joint} channel {j.channel} not on {board.kind} board {j.board}")
+                raise ValueError(f"{self.robot}: joint {j.joint} channel {j.channel} "
+                                 f"not on {board.kind} board {j.board}")
             if (j.board, j.channel) in seen:
                 raise ValueError(f"{self.robot}: two joints on {j.board} channel {j.channel}")
             seen.add((j.board, j.channel))

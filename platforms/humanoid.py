@@ -28,12 +28,12 @@ X, Y, Z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
 LEG_CHAIN = (
     ("HY", "hip_yaw", Z), ("HR", "hip_roll", X), ("HP", "thigh", Y),
     ("KN", "shin", Y), ("AP", "ankle_pitch", Y), ("AR", "ankle_roll", X),
-)  # fmt: skip
+)
 #: Arm joints in chain order: (suffix, child link role, axis).
 ARM_CHAIN = (
     ("SP", "shoulder_pitch", Y), ("SR", "shoulder_roll", X), ("SY", "upper_arm", Z),
     ("EB", "forearm", Y), ("WY", "wrist_yaw", Z), ("WP", "wrist_pitch", Y), ("WR", "wrist_roll", X),
-)  # fmt: skip
+)
 #: Neck joints in chain order: (name, axis); the last one moves the head.
 NECK_CHAIN = (("NKY", Z), ("NK1", Y), ("NK2", X))
 NECK_ROLES = {"NKY": "neck_yaw", "NK1": "neck_pitch"}

@@ -40,7 +40,7 @@ SPEC = HumanoidSpec(
         limits={  # inferred, inside the RX-28 travel
             "HY": _lim(-1.57, 1.57), "HR": _lim(-0.6, 0.6), "HP": _lim(-1.57, 1.57),
             "KN": _lim(0.0, 2.3), "AP": _lim(-1.3, 1.3), "AR": _lim(-0.6, 0.6),
-        },  # fmt: skip
+        },
     ),
     arm=ArmSpec(
         joints=("SP", "SR", "SY", "EB"),
@@ -52,7 +52,7 @@ SPEC = HumanoidSpec(
         width=0.03,
         limits={  # inferred
             "SP": _lim(-2.6, 2.6), "SR": _lim(-0.26, 2.6), "SY": _lim(-2.6, 2.6), "EB": _lim(-2.3, 0.0),
-        },  # fmt: skip
+        },
     ),
     torso=TorsoSpec(
         pelvis_depth=0.06,  # inferred
@@ -69,7 +69,7 @@ SPEC = HumanoidSpec(
         "ankle_pitch": 0.09, "ankle_roll": 0.02, "foot": 0.05,
         "torso": 0.70, "shoulder_pitch": 0.085, "shoulder_roll": 0.085, "upper_arm": 0.085,
         "forearm": 0.04, "hand": 0.01, "head": 0.09, "camera": 0.01,
-    },  # fmt: skip
+    },
     total_mass=3.0,
 )
 

@@ -173,7 +173,10 @@ def walk_params(params: Params, platform: Platform, ramp_time: float = 0.0) -> W
     ``ramp_time`` is the safety layer's start-up ramp, during which the plan must stand still.
     """
     d = platform_defaults(platform)
-    pick = lambda name: getattr(params, name) if getattr(params, name) is not None else d[name]  # noqa: E731
+    def pick(name: str) -> float:
+        value = getattr(params, name)
+        return value if value is not None else d[name]
+
     ssp, dsp = pick("ssp"), pick("dsp")
     stride = params.stride
     if stride is None:

@@ -17,6 +17,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN_SRC = Path(__file__).parent / "plugin_example"
 
+#: Fixture modules shared by the wire-tier tests, registered once for every test module.
+pytest_plugins = ["dynamixel_fixtures", "hubo_can_fixtures"]
+
 
 @pytest.fixture(scope="session")
 def toy_plugin(tmp_path_factory) -> Path:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import contextlib
 
+from driver_contract import DriverCase
+from dynamixel_cases import CASES as DYNAMIXEL_CASES
+from hubo_can_cases import CASES as HUBO_CAN_CASES
+
 from conductor import registry
 from conductor.driver import DriverContext
 from conductor.runtime import load_platform
 from conductor.world import World
-from driver_contract import DriverCase
-from dynamixel_cases import CASES as DYNAMIXEL_CASES
-from hubo_can_cases import CASES as HUBO_CAN_CASES
 
 
 def sim_case(driver_name: str, platform_name: str) -> DriverCase:

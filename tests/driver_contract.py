@@ -8,8 +8,8 @@ every case. The checks use only the :class:`conductor.driver.Driver` API.
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Callable, ContextManager, Iterator
 
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ class DriverCase:
     """
 
     id: str
-    make: Callable[[str], ContextManager[Driver]]
+    make: Callable[[str], contextlib.AbstractContextManager[Driver]]
     probe_joint: str = "LSP"
     weight_tolerance: float = 0.15
 

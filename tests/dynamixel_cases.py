@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import contextlib
 
+from driver_contract import DriverCase
+
 from conductor.driver import DriverContext
 from conductor.runtime import load_platform
 from conductor.world import World
 from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
 from conductor_drivers.dynamixel.physics_setup import physics_emulator
-from driver_contract import DriverCase
 
 
 def dynamixel_case(variant: str, model_wire_time: bool = False) -> DriverCase:
@@ -18,7 +19,7 @@ def dynamixel_case(variant: str, model_wire_time: bool = False) -> DriverCase:
     @contextlib.contextmanager
     def make(safe_mode: str):
         emu = physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=200.0,
-                               model_wire_time=model_wire_time)  # fmt: skip
+                               model_wire_time=model_wire_time)
         emu.start()
         try:
             ctx = DriverContext(period=0.005, lockstep=True, world=World(), safe_mode=safe_mode)

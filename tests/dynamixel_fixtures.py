@@ -1,13 +1,12 @@
 """Pytest fixtures for the Dynamixel emulator and bus.
 
-Import the fixtures into a test module (``from dynamixel_fixtures import
-emulator, bus_for``) or list this module in ``pytest_plugins``. Every emulator
-is stopped at teardown and must not have failed on any packet.
+Registered for every test module by ``tests/conftest.py`` (``pytest_plugins``). Every
+emulator is stopped at teardown and must not have failed on any packet.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import pytest
 
@@ -72,6 +71,6 @@ def physics_chain():
 
     def build(variant: str = "rx28", **kw) -> DynamixelEmulator:
         return physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=100.0,
-                                model_wire_time=False, **kw)  # fmt: skip
+                                model_wire_time=False, **kw)
 
     yield from _started_emulators(build)

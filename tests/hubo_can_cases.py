@@ -10,8 +10,8 @@ from hubo_can_fixtures import running_emulator
 from conductor.driver import DriverContext
 from conductor.runtime import load_platform
 from conductor.world import World
-from conductor_drivers.hubo_can.emulator_cli import make_backend
 from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
+from conductor_drivers.hubo_can.emulator_cli import make_backend
 
 
 def hubo_can_case(platform_name: str, physics: str = "none") -> DriverCase:

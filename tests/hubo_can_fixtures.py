@@ -9,7 +9,7 @@
   :func:`settle` waits until the emulator handled every frame sent so far.
 - fixtures ``drc_emulator`` and ``hubo2_emulator``.
 
-Import the fixtures into a test module (``from hubo_can_fixtures import drc_emulator``).
+Registered for every test module by ``tests/conftest.py`` (``pytest_plugins``).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import can
 import pytest
@@ -79,7 +79,8 @@ def running_emulator(platform_name: str = "drc_hubo", *, backend: JointBackend |
 
 
 @contextlib.contextmanager
-def emulator_process(platform_name: str, *extra: str, timeout: float = 60.0) -> Iterator[tuple[list[str], subprocess.Popen]]:
+def emulator_process(platform_name: str, *extra: str,
+                     timeout: float = 60.0) -> Iterator[tuple[list[str], subprocess.Popen]]:
     """Run the emulator CLI with ``--interface remote`` in a subprocess; yields (bus URLs, process)."""
     cmd = [sys.executable, "-c", "import sys; from conductor_drivers.hubo_can.emulator_cli import main; "
            "sys.exit(main(sys.argv[1:]))", "--platform", platform_name, "--interface", "remote", *extra]

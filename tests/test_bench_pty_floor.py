@@ -22,7 +22,7 @@ from conductor_drivers.dynamixel.timing import BusTiming
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "dynamixel.py"
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
-                                reason="no C compiler to build bench/pty_floor.c")  # fmt: skip
+                                reason="no C compiler to build bench/pty_floor.c")
 
 
 def load_bench():

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conductor.config import RunConfig, DriverConfig, LoopConfig, SafetyConfig
+from conductor.config import DriverConfig, LoopConfig, RunConfig, SafetyConfig
 from conductor.errors import PluginError, StateError
 from conductor.runtime import run
 

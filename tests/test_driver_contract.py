@@ -1,7 +1,6 @@
 """Every driver passes the same contract: reads, units, writes, limits, e-stop."""
 
 import pytest
-
 from contract_cases import CASES
 from driver_contract import CHECKS
 

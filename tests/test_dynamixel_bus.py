@@ -6,7 +6,6 @@ import time
 
 import numpy as np
 import pytest
-from dynamixel_fixtures import bus_for, emulator  # noqa: F401  (fixtures)
 
 from conductor_drivers.dynamixel.errors import NoReplyError, ServoStatusError
 from conductor_drivers.dynamixel.models import RX28, XM430_W350
@@ -17,16 +16,16 @@ IDS = tuple(range(1, 23))
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_scan_finds_exactly_the_chain(emulator, bus_for, protocol):  # noqa: F811
+def test_scan_finds_exactly_the_chain(emulator, bus_for, protocol):
     emu = emulator(protocol=protocol, ids=(1, 2, 5), sensor_nodes={100: "ft", 102: "imu"})
     bus = bus_for(emu)
     found = bus.scan([1, 2, 3, 4, 5, 100, 101, 102])
     assert found == {1: TABLES[protocol].model_number, 2: TABLES[protocol].model_number,
-                     5: TABLES[protocol].model_number, 100: 0xF710, 102: 0xF720}  # fmt: skip
+                     5: TABLES[protocol].model_number, 100: 0xF710, 102: 0xF720}
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_write_goal_then_read_present_registers(emulator, bus_for, protocol):  # noqa: F811
+def test_write_goal_then_read_present_registers(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=(3,))
     bus = bus_for(emu)
@@ -41,7 +40,7 @@ def test_write_goal_then_read_present_registers(emulator, bus_for, protocol):  #
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_reg_write_waits_for_action(emulator, bus_for, protocol):  # noqa: F811
+def test_reg_write_waits_for_action(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=(1, 2))
     bus = bus_for(emu)
@@ -54,7 +53,7 @@ def test_reg_write_waits_for_action(emulator, bus_for, protocol):  # noqa: F811
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_sync_write_and_block_read_22_servos(emulator, bus_for, protocol):  # noqa: F811
+def test_sync_write_and_block_read_22_servos(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=IDS)
     bus = bus_for(emu)
@@ -67,7 +66,7 @@ def test_sync_write_and_block_read_22_servos(emulator, bus_for, protocol):  # no
     assert np.array_equal(position.decode_array(block), targets)
 
 
-def test_protocol2_sync_read_spanning_registers_and_bulk_read_sensor_nodes(emulator, bus_for):  # noqa: F811
+def test_protocol2_sync_read_spanning_registers_and_bulk_read_sensor_nodes(emulator, bus_for):
     wrench = np.array([1.5, -2.25, 14.7, 0.12, -0.05, 0.001])
 
     class Backend:
@@ -101,7 +100,7 @@ def test_protocol2_sync_read_spanning_registers_and_bulk_read_sensor_nodes(emula
     assert IMU_DATA.decode(data[102])[[0, 2, 4, 9]] == pytest.approx([0.7071, 0.7071, 0.1, 9.81], abs=1e-3)
 
 
-def test_protocol1_has_no_sync_read_and_rx28_ignores_bulk_read(emulator, bus_for):  # noqa: F811
+def test_protocol1_has_no_sync_read_and_rx28_ignores_bulk_read(emulator, bus_for):
     emu = emulator(protocol=1, ids=(1,))
     bus = bus_for(emu, retries=0)
     with pytest.raises(ValueError, match="SYNC_READ"):
@@ -111,7 +110,7 @@ def test_protocol1_has_no_sync_read_and_rx28_ignores_bulk_read(emulator, bus_for
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_out_of_range_write_is_rejected_by_name(emulator, bus_for, protocol):  # noqa: F811
+def test_out_of_range_write_is_rejected_by_name(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=(4,))
     bus = bus_for(emu)
@@ -125,7 +124,7 @@ def test_out_of_range_write_is_rejected_by_name(emulator, bus_for, protocol):  #
         bus.write(4, table["goal_position"].address, table["goal_position"].encode(100 if protocol == 1 else 3500))
 
 
-def test_x_series_refuses_eeprom_writes_with_torque_on(emulator, bus_for):  # noqa: F811
+def test_x_series_refuses_eeprom_writes_with_torque_on(emulator, bus_for):
     emu = emulator(protocol=2, ids=(1,))
     bus = bus_for(emu)
     bus.write(1, 64, b"\x01")
@@ -136,7 +135,7 @@ def test_x_series_refuses_eeprom_writes_with_torque_on(emulator, bus_for):  # no
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_status_return_level_silences_writes_then_reads(emulator, bus_for, protocol):  # noqa: F811
+def test_status_return_level_silences_writes_then_reads(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=(1,))
     bus = bus_for(emu, retries=0)
@@ -151,7 +150,7 @@ def test_status_return_level_silences_writes_then_reads(emulator, bus_for, proto
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_id_change_and_baud_change(emulator, bus_for, protocol):  # noqa: F811
+def test_id_change_and_baud_change(emulator, bus_for, protocol):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=(1, 2))
     bus = bus_for(emu)
@@ -162,7 +161,7 @@ def test_id_change_and_baud_change(emulator, bus_for, protocol):  # noqa: F811
 
 
 @pytest.mark.parametrize("protocol, baud", [(1, 57600), (2, 115200)])
-def test_emulator_models_wire_time_and_return_delay(emulator, bus_for, protocol, baud):  # noqa: F811
+def test_emulator_models_wire_time_and_return_delay(emulator, bus_for, protocol, baud):
     delay_us = 500.0
     emu = emulator(protocol=protocol, ids=IDS[:4], baud=baud, return_delay_us=delay_us)
     bus = bus_for(emu)

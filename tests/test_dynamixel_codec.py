@@ -23,7 +23,7 @@ P1_INSTRUCTIONS = [
     (0xFE, Instruction.ACTION, "", "FF FF FE 02 05 FA"),
     (0xFE, Instruction.SYNC_WRITE, "1E 04 00 10 00 50 01 01 20 02 60 03",
      "FF FF FE 0E 83 1E 04 00 10 00 50 01 01 20 02 60 03 67"),
-]  # fmt: skip
+]
 P1_STATUS = [
     (1, 0, "", "FF FF 01 02 00 FC"),
     (1, 0, "20", "FF FF 01 03 00 20 DB"),
@@ -36,7 +36,7 @@ P2_INSTRUCTIONS = [
     (0xFE, Instruction.SYNC_READ, "84 00 04 00 01 02", "FF FF FD 00 FE 09 00 82 84 00 04 00 01 02 CE FA"),
     (0xFE, Instruction.SYNC_WRITE, "74 00 04 00 01 96 00 00 00 02 AA 00 00 00",
      "FF FF FD 00 FE 11 00 83 74 00 04 00 01 96 00 00 00 02 AA 00 00 00 82 87"),
-]  # fmt: skip
+]
 P2_STATUS = [
     (1, 0, "06 04 26", "FF FF FD 00 01 07 00 55 00 06 04 26 65 5D"),
     (1, 0, "", "FF FF FD 00 01 04 00 55 00 A1 0C"),
@@ -123,19 +123,19 @@ def test_status_error_decoding():
 def test_control_tables_match_the_reference_addresses():
     rx = {n: (RX28[n].address, RX28[n].size) for n in ("model_number", "id", "baud_rate", "return_delay_time",
           "status_return_level", "torque_enable", "goal_position", "moving_speed", "present_position",
-          "present_velocity", "present_load", "present_voltage", "present_temperature", "punch")}  # fmt: skip
+          "present_velocity", "present_load", "present_voltage", "present_temperature", "punch")}
     assert rx == {
         "model_number": (0, 2), "id": (3, 1), "baud_rate": (4, 1), "return_delay_time": (5, 1),
         "status_return_level": (16, 1), "torque_enable": (24, 1), "goal_position": (30, 2), "moving_speed": (32, 2),
         "present_position": (36, 2), "present_velocity": (38, 2), "present_load": (40, 2), "present_voltage": (42, 1),
         "present_temperature": (43, 1), "punch": (48, 2),
-    }  # fmt: skip
+    }
     for table in (XM430_W350, XL430_W250):
         got = [(table[n].address, table[n].size) for n in ("id", "baud_rate", "return_delay_time", "operating_mode",
                "torque_enable", "status_return_level", "hardware_error_status", "goal_position", "present_velocity",
-               "present_position", "present_voltage", "present_temperature")]  # fmt: skip
+               "present_position", "present_voltage", "present_temperature")]
         assert got == [(7, 1), (8, 1), (9, 1), (11, 1), (64, 1), (68, 1), (70, 1), (116, 4), (128, 4), (132, 4),
-                       (144, 2), (146, 1)]  # fmt: skip
+                       (144, 2), (146, 1)]
     assert (XM430_W350.model_number, XL430_W250.model_number, RX28.model_number) == (1020, 1060, 28)
     assert RX28.baud_rates[1] == 1_000_000 and RX28.baud_code(1_000_000) == 1
     assert XM430_W350.baud_code(1_000_000) == 3

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from dynamixel_fixtures import physics_chain  # noqa: F401  (fixture)
 
 from conductor.config import load_config
 from conductor.driver import DriverContext
@@ -27,7 +26,7 @@ CALIBRATION = ROOT / "platforms" / "calibration" / "mini_hubo_example.yaml"
 
 def run_stand(emu, tmp_path, variant="rx28", duration=2.0, safe_mode="hold", latency_ms=50):
     overrides = [f"driver.options.port={emu.port}", f"driver.options.latency_ms={latency_ms}", "loop.clock=lockstep",
-                 "record.rerun=false", f"safety.safe_mode={safe_mode}", f"script.duration={duration}"]  # fmt: skip
+                 "record.rerun=false", f"safety.safe_mode={safe_mode}", f"script.duration={duration}"]
     config = load_config(ROOT / "configs" / f"mini_hubo_{variant}.yaml", overrides)
     return run(config, STAND, tmp_path / "out", config_name=f"mini_hubo_{variant}.yaml")
 

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from dynamixel_fixtures import TEST_LATENCY, bus_for, emulator  # noqa: F401  (fixtures)
+from dynamixel_fixtures import TEST_LATENCY
 
 from conductor_drivers.dynamixel.bus import DynamixelBus
 from conductor_drivers.dynamixel.emulator_cli import parse_ids, parse_nodes
@@ -23,7 +23,7 @@ from conductor_drivers.dynamixel.timing import BusTiming
 def start_cli(*args: str) -> tuple[subprocess.Popen, str]:
     code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+                            text=True)
     port = proc.stdout.readline().strip()
     return proc, port
 
@@ -32,7 +32,7 @@ def start_cli(*args: str) -> tuple[subprocess.Popen, str]:
     (("--protocol", "1", "--ids", "1-22", "--baud", "1000000", "--return-delay-us", "0"), 1, 28),
     (("--protocol", "2", "--ids", "1,5-6", "--sensor-nodes", "100:ft"), 2, 1020),
     (("--physics", "mujoco", "--platform", "mini_hubo", "--variant", "xm430"), 2, 1020),
-])  # fmt: skip
+])
 def test_cli_prints_a_port_that_answers_and_stops_on_sigint(args, protocol, model):
     proc, port = start_cli(*args)
     try:
@@ -50,7 +50,7 @@ def test_cli_prints_a_port_that_answers_and_stops_on_sigint(args, protocol, mode
 
 def test_cli_rejects_bad_arguments():
     proc = subprocess.run([sys.executable, "-c", "import sys; from conductor_drivers.dynamixel.emulator_cli import "
-                           "main; sys.exit(main(['--ids', 'x-y']))"], capture_output=True, text=True)  # fmt: skip
+                           "main; sys.exit(main(['--ids', 'x-y']))"], capture_output=True, text=True)
     assert proc.returncode == 2 and "--ids" in proc.stderr
     assert parse_ids("1-3,7") == (1, 2, 3, 7) and parse_nodes("100:ft,102:imu") == {100: "ft", 102: "imu"}
 
@@ -75,7 +75,7 @@ def test_lockstep_physics_advances_one_period_per_goal_sync_write():
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_torque_off_is_limp_and_torque_on_tracks_with_rate_limit(emulator, bus_for, protocol):  # noqa: F811
+def test_torque_off_is_limp_and_torque_on_tracks_with_rate_limit(emulator, bus_for, protocol):
     table = {1: RX28, 2: XM430_W350}[protocol]
     emu = emulator(protocol=protocol, ids=(1,))
     bus = bus_for(emu)
@@ -96,7 +96,7 @@ def test_torque_off_is_limp_and_torque_on_tracks_with_rate_limit(emulator, bus_f
     assert emu.device(1).state.position == pytest.approx(target, abs=goal.scale)
 
 
-def test_reboot_clears_ram_and_keeps_eeprom(emulator, bus_for):  # noqa: F811
+def test_reboot_clears_ram_and_keeps_eeprom(emulator, bus_for):
     emu = emulator(protocol=2, ids=(1,))
     bus = bus_for(emu)
     bus.write(1, XM430_W350["led"].address, b"\x01")
@@ -106,7 +106,7 @@ def test_reboot_clears_ram_and_keeps_eeprom(emulator, bus_for):  # noqa: F811
     assert bus.read(1, XM430_W350["return_delay_time"].address, 1) == b"\x05"
 
 
-def test_emulator_keeps_serving_after_the_client_closes(emulator, bus_for):  # noqa: F811
+def test_emulator_keeps_serving_after_the_client_closes(emulator, bus_for):
     emu = emulator(protocol=1, ids=(1,))
     first = bus_for(emu)
     assert first.ping(1) == 28
@@ -116,7 +116,7 @@ def test_emulator_keeps_serving_after_the_client_closes(emulator, bus_for):  # n
     assert np.isfinite(emu.device(1).state.position)
 
 
-def test_a_client_that_never_reads_cannot_wedge_the_emulator(emulator, bus_for):  # noqa: F811
+def test_a_client_that_never_reads_cannot_wedge_the_emulator(emulator, bus_for):
     emu = emulator(protocol=1, ids=(1,), model_wire_time=False)
     bus = bus_for(emu)
     frame = bus.codec.encode(1, 0x02, bytes((0, 40)))  # READ 40 bytes: ~46 bytes back each

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-from dynamixel_fixtures import bus_for, emulator  # noqa: F401  (fixtures)
 
 from conductor_drivers.dynamixel.errors import CorruptReplyError, NoReplyError, ServoStatusError
 from conductor_drivers.dynamixel.models import RX28, XM430_W350
@@ -18,7 +17,7 @@ def present(table):
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_corrupt_checksum_is_retried_then_named(emulator, bus_for, protocol):  # noqa: F811
+def test_corrupt_checksum_is_retried_then_named(emulator, bus_for, protocol):
     emu = emulator(protocol=protocol, ids=IDS)
     bus = bus_for(emu, retries=2)
     emu.faults.corrupt_replies(3, count=2)
@@ -32,7 +31,7 @@ def test_corrupt_checksum_is_retried_then_named(emulator, bus_for, protocol):  #
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_dropped_replies_are_retried_then_named(emulator, bus_for, protocol):  # noqa: F811
+def test_dropped_replies_are_retried_then_named(emulator, bus_for, protocol):
     emu = emulator(protocol=protocol, ids=IDS)
     bus = bus_for(emu, retries=1)
     emu.faults.drop_replies(5, count=1)
@@ -44,7 +43,7 @@ def test_dropped_replies_are_retried_then_named(emulator, bus_for, protocol):  #
     assert info.value.servo_ids == (5,)
 
 
-def test_dropped_replies_by_probability_cost_retries_only(emulator, bus_for):  # noqa: F811
+def test_dropped_replies_by_probability_cost_retries_only(emulator, bus_for):
     emu = emulator(protocol=2, ids=IDS)
     bus = bus_for(emu, retries=4)
     for servo_id in IDS:
@@ -55,7 +54,7 @@ def test_dropped_replies_by_probability_cost_retries_only(emulator, bus_for):  #
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_servo_missing_at_start(emulator, bus_for, protocol):  # noqa: F811
+def test_servo_missing_at_start(emulator, bus_for, protocol):
     emu = emulator(protocol=protocol, ids=IDS)
     emu.faults.remove(4)
     bus = bus_for(emu, retries=1)
@@ -67,8 +66,8 @@ def test_servo_missing_at_start(emulator, bus_for, protocol):  # noqa: F811
 
 
 @pytest.mark.parametrize("protocol, alarm, flag", [(1, "overload", "OVERLOAD"), (1, "overheating", "OVERHEATING"),
-                                                   (2, "overload", "ALERT"), (2, "overheating", "ALERT")])  # fmt: skip
-def test_alarm_bits_raise_and_drop_torque(emulator, bus_for, protocol, alarm, flag):  # noqa: F811
+                                                   (2, "overload", "ALERT"), (2, "overheating", "ALERT")])
+def test_alarm_bits_raise_and_drop_torque(emulator, bus_for, protocol, alarm, flag):
     table = TABLES[protocol]
     emu = emulator(protocol=protocol, ids=IDS)
     bus = bus_for(emu)
@@ -92,7 +91,7 @@ def test_alarm_bits_raise_and_drop_torque(emulator, bus_for, protocol, alarm, fl
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_servo_goes_silent_after_n_packets(emulator, bus_for, protocol):  # noqa: F811
+def test_servo_goes_silent_after_n_packets(emulator, bus_for, protocol):
     emu = emulator(protocol=protocol, ids=IDS)
     bus = bus_for(emu, retries=2)
     emu.faults.silence_after(6, packets=5)

@@ -16,9 +16,9 @@ import time
 
 import pytest
 
-dxl = pytest.importorskip("dynamixel_sdk")
+from conductor_drivers.dynamixel.models import RX28, XM430_W350
 
-from conductor_drivers.dynamixel.models import RX28, XM430_W350  # noqa: E402
+dxl = pytest.importorskip("dynamixel_sdk")
 
 IDS = tuple(range(1, 23))
 

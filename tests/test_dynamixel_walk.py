@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from dynamixel_fixtures import physics_chain  # noqa: F401  (fixture)
 
 from conductor.config import load_config
 from conductor.runtime import run
@@ -22,14 +21,14 @@ COMMON = ["record.rerun=false", "script.steps=20", f"loop.rate={RATE}", "loop.cl
 
 
 @pytest.mark.slow
-def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_path):  # noqa: F811
+def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_path):
     virtual = run(load_config(ROOT / "configs" / "mini_hubo_mujoco.yaml", COMMON), ROOT / "scripts" / "walk.py",
-                  tmp_path / "virtual")  # fmt: skip
+                  tmp_path / "virtual")
     assert virtual.ok, virtual.message
     emu = physics_chain("rx28")
     overrides = COMMON + [f"driver.options.port={emu.port}", "driver.options.latency_ms=50"]
     mini = run(load_config(ROOT / "configs" / "mini_hubo_rx28.yaml", overrides), ROOT / "scripts" / "walk.py",
-               tmp_path / "mini")  # fmt: skip
+               tmp_path / "mini")
     assert mini.ok, mini.message
     v, m = virtual.summary["script"], mini.summary["script"]
     assert m["completed"] and not m["fell"] and m["steps"] >= 20

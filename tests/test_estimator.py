@@ -59,7 +59,7 @@ class Rig:
             self.q = leg_ik(self.model, self.q, base_pos, base_quat, side, np.asarray(target, dtype=float))
         self.state.assign("joint.*.pos", self.q)
         self.state.assign("imu.pelvis.q[wxyz]", quat_multiply(self.heading, base_quat))
-        for name, share, point, foot in zip(("lfoot", "rfoot"), (load, 1 - load), cop, PLATFORM.feet):
+        for name, share, point in zip(("lfoot", "rfoot"), (load, 1 - load), cop):
             fz = share * self.weight
             # Pressure point (px, py) on the sole: moment at the sensor origin, ft_height above it.
             self.state.assign(f"ft.{name}.*", [0.0, 0.0, fz, point[1] * fz, -point[0] * fz, 0.0])

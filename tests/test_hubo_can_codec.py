@@ -117,7 +117,8 @@ def test_ft_and_imu_scaling():
     # IMU 0x53: angle x, angle y [deg], rate x, rate y [deg/s], int16 / 100
     frame = Frame(0x53, struct.pack("<4h", 150, -275, 1000, -1))
     reading = sensors.decode_imu(frame)
-    assert (reading.angle_x, reading.angle_y, reading.rate_x, reading.rate_y) == pytest.approx((1.5, -2.75, 10.0, -0.01))
+    angles = (reading.angle_x, reading.angle_y, reading.rate_x, reading.rate_y)
+    assert angles == pytest.approx((1.5, -2.75, 10.0, -0.01))
     assert sensors.decode_ft(sensors.ft_frame(2, sensors.FtReading(0, 0, 1e6))).fz == pytest.approx(3276.7)
 
 
@@ -132,7 +133,8 @@ def test_board_commands():
     assert commands.position_gains(0x08, 1, 1000, 2, 300).data == bytes([0x08, 0x08, 0xE8, 0x03, 2, 0, 0x2C, 0x01])
     assert commands.control_mode(0x08, current=True).data == bytes([0x08, 0x10, 0x01])
     assert commands.driver_enable(0x08, False).data == bytes([0x08, 0x0B, 0x00])
-    assert commands.position_limit(0x02, 0, upper=True, counts=-5).data == bytes([0x02, 0x56, 0x03]) + struct.pack("<i", -5)
+    frame = commands.position_limit(0x02, 0, upper=True, counts=-5)
+    assert frame.data == bytes([0x02, 0x56, 0x03]) + struct.pack("<i", -5)
     assert commands.position_limit(0x02, 1, upper=False, counts=9, update=False).data[1:3] == bytes([0x51, 0x01])
     assert commands.status_request(0x0A) == Frame(0x01, bytes([0x0A, 0x02]))
     assert commands.encoder_request(0x24, 1) == Frame(0x01, bytes([0x24, 0x03, 0x01]))

@@ -45,7 +45,8 @@ def test_two_channel_reference_and_encoder(db, board_name):
         fields = decode(db, ref)
         assert [(-1 if fields[f"M{m}_SIGN"] else 1) * fields[f"M{m}_MAG"] for m in range(2)] == counts
         msg = db.get_message_by_frame_id(ref.can_id)
-        signals = {f"M{m}_MAG": abs(c) for m, c in enumerate(counts)} | {f"M{m}_SIGN": int(c < 0) for m, c in enumerate(counts)}
+        signals = {f"M{m}_MAG": abs(c) for m, c in enumerate(counts)}
+        signals |= {f"M{m}_SIGN": int(c < 0) for m, c in enumerate(counts)}
         assert codec.decode_reference(board, Frame(ref.can_id, msg.encode(signals)))[1] == counts
         enc = codec.encoder_frame(board, counts)
         assert [decode(db, enc)[f"ENC{m}"] for m in range(2)] == counts

@@ -11,6 +11,7 @@ from hubo_can_fixtures import RawClient, emulator_process, running_emulator, set
 
 from conductor.driver import DriverContext
 from conductor.errors import ConfigError, DriverError
+from conductor.rotations import quat_to_matrix, rpy_from_quat
 from conductor.runtime import load_platform
 from conductor.state import Schema, State
 from conductor.typed import from_data
@@ -19,7 +20,6 @@ from conductor_drivers.hubo_can.busload import frame_bits
 from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
 from conductor_drivers.hubo_can.emu_backend import FirstOrderBackend
 from conductor_drivers.hubo_can.faults import Fault
-from conductor.rotations import quat_to_matrix, rpy_from_quat
 
 PERIOD = 0.005
 

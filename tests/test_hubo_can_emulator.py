@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from hubo_can_fixtures import RawClient, drc_emulator, hubo2_emulator  # noqa: F401 (fixtures)
+from hubo_can_fixtures import RawClient
 
 from conductor_drivers.hubo_can import codec, commands
 from conductor_drivers.hubo_can.faults import Fault, parse_fault
@@ -14,7 +14,7 @@ from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, FrameError
 
 
 @pytest.fixture
-def client(drc_emulator):  # noqa: F811
+def client(drc_emulator):
     c = RawClient(drc_emulator)
     yield c
     c.close()
@@ -27,7 +27,7 @@ def encoder_rad(robot, client, board_name):
     return [j.to_rad(counts[j.channel]) for j in robot.table.board_joints(board_name)]
 
 
-def test_bring_up_state_machine(drc_emulator, client):  # noqa: F811
+def test_bring_up_state_machine(drc_emulator, client):
     jmc3 = drc_emulator.table.board("JMC3")
     info = client.ask(0, commands.initialize(jmc3.bno))
     assert info.kind == "info" and info.source == "JMC3" and info.value.channels == 2
@@ -46,7 +46,7 @@ def test_bring_up_state_machine(drc_emulator, client):  # noqa: F811
     assert not any(m.controller_on for m in client.ask(0, commands.status_request(jmc3.bno)).value)
 
 
-def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):  # noqa: F811
+def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):
     robot, emu = drc_emulator, drc_emulator.emulator
     knee = robot.table.joint("RKN")
     start = encoder_rad(robot, client, "JMC2")[0]
@@ -63,7 +63,8 @@ def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):  # noqa:
             q = dict(zip(robot.platform.joint_names, emu.joint_state()[0]))
             for j in joints:
                 counts[j.channel] = j.to_counts(target if j.joint == "RKN" else q[j.joint])
-            for frame in codec.reference_frames(board, counts if board.kind != "2ch" or len(joints) == 2 else counts[:1]):
+            sent = counts if board.kind != "2ch" or len(joints) == 2 else counts[:1]
+            for frame in codec.reference_frames(board, sent):
                 client.send(board.bus, frame)
         positions.append(encoder_rad(robot, client, "JMC2")[0])  # waits for the cycle's step
         assert emu.cycles == cycle + 1
@@ -72,7 +73,7 @@ def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):  # noqa:
     assert positions == pytest.approx(expected, abs=2 / knee.counts_per_rad)
 
 
-def test_reference_is_clamped_to_position_limit(drc_emulator, client):  # noqa: F811
+def test_reference_is_clamped_to_position_limit(drc_emulator, client):
     robot = drc_emulator
     board = robot.table.board("JMC2")
     start = encoder_rad(robot, client, "JMC2")[0]
@@ -86,13 +87,13 @@ def test_reference_is_clamped_to_position_limit(drc_emulator, client):  # noqa: 
     assert client.ask(0, commands.status_request(board.bno)).value[0].upper_limit_error
 
 
-def test_zero_encoder(drc_emulator, client):  # noqa: F811
+def test_zero_encoder(drc_emulator, client):
     board = drc_emulator.table.board("JMC3")
     client.send(0, commands.zero_encoder(board.bno))
     assert client.ask(0, commands.encoder_request(board.bno)).value == (0, [0, 0])
 
 
-def test_currents_follow_torque(drc_emulator, client):  # noqa: F811
+def test_currents_follow_torque(drc_emulator, client):
     robot = drc_emulator
     board = robot.table.board("JMC2")
     client.send(0, commands.controller_on(board.bno))
@@ -105,7 +106,7 @@ def test_currents_follow_torque(drc_emulator, client):  # noqa: F811
     assert amps == pytest.approx(expected, abs=0.01) and amps > 0
 
 
-def test_sensors_report_the_backend(drc_emulator, client):  # noqa: F811
+def test_sensors_report_the_backend(drc_emulator, client):
     weight = drc_emulator.platform.mass * 9.81
     left = client.ask(0, commands.ft_request(2)).value
     right = client.ask(0, commands.ft_request(1)).value
@@ -115,7 +116,7 @@ def test_sensors_report_the_backend(drc_emulator, client):  # noqa: F811
     assert client.ask(1, commands.power_request()).value.voltage == pytest.approx(48.0)
 
 
-def test_hubo2_finger_board_two_parts(hubo2_emulator):  # noqa: F811
+def test_hubo2_finger_board_two_parts(hubo2_emulator):
     c = RawClient(hubo2_emulator)
     try:
         fingers = hubo2_emulator.table.board("EJMC4")
@@ -126,27 +127,27 @@ def test_hubo2_finger_board_two_parts(hubo2_emulator):  # noqa: F811
         c.close()
 
 
-def test_fault_silent_board(drc_emulator, client):  # noqa: F811
+def test_fault_silent_board(drc_emulator, client):
     drc_emulator.emulator.inject(Fault("silent", board="JMC5"))
     assert client.ask(0, commands.encoder_request(0x05), timeout=0.1) is None
     assert client.ask(0, commands.encoder_request(0x04)).source == "JMC4"
 
 
-def test_fault_garbled_replies(drc_emulator, client):  # noqa: F811
+def test_fault_garbled_replies(drc_emulator, client):
     drc_emulator.emulator.inject(parse_fault("garble:JMC1"))
     for _ in range(5):
         with pytest.raises(FrameError, match="JMC1"):
             client.ask(0, commands.encoder_request(0x01))
 
 
-def test_fault_encoder_jump(drc_emulator, client):  # noqa: F811
+def test_fault_encoder_jump(drc_emulator, client):
     before = client.ask(0, commands.encoder_request(0x03)).value[1]
     drc_emulator.emulator.inject(parse_fault("encoder_jump:JMC3:1:-50000"))
     after = client.ask(0, commands.encoder_request(0x03)).value[1]
     assert after == [before[0], before[1] - 50000]
 
 
-def test_fault_status_flag(drc_emulator, client):  # noqa: F811
+def test_fault_status_flag(drc_emulator, client):
     drc_emulator.emulator.inject(parse_fault("status:JMC2:0:big"))
     motor = client.ask(0, commands.status_request(0x02)).value[0]
     assert motor.errors == ["BIG"]
@@ -154,7 +155,7 @@ def test_fault_status_flag(drc_emulator, client):  # noqa: F811
     assert client.ask(0, commands.status_request(0x02)).value[0].errors == []
 
 
-def test_fault_bus_off(drc_emulator, client):  # noqa: F811
+def test_fault_bus_off(drc_emulator, client):
     drc_emulator.emulator.inject(parse_fault("bus_off:0"))
     error = client.recv_frame(0)
     assert error.is_error_frame and error.arbitration_id & CAN_ERR_BUSOFF
@@ -162,7 +163,7 @@ def test_fault_bus_off(drc_emulator, client):  # noqa: F811
     assert client.ask(1, commands.encoder_request(0x08)).source == "JMC8"  # the other bus still works
 
 
-def test_bus_meter_counts_both_directions(drc_emulator, client):  # noqa: F811
+def test_bus_meter_counts_both_directions(drc_emulator, client):
     for _ in range(10):
         client.ask(0, commands.encoder_request(0x00))
     bus0 = drc_emulator.emulator.stats()["buses"][0]
@@ -171,7 +172,7 @@ def test_bus_meter_counts_both_directions(drc_emulator, client):  # noqa: F811
     assert bus0["bits_per_cycle"] >= 10 * (63 + 111)
 
 
-def test_table_must_cover_platform(drc_emulator):  # noqa: F811
+def test_table_must_cover_platform(drc_emulator):
     from conductor.runtime import load_platform
     from conductor_drivers.hubo_can.emulator import HuboCanEmulator
 

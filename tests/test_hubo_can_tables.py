@@ -13,9 +13,10 @@ from conductor_drivers.hubo_can.codec import INT16_MAX, SM24_MAX
 from conductor_drivers.hubo_can.tables import board_table
 from conductor_platforms.hubo_can_boards import DRC_HUBO, HUBO2, TABLES, HuboCanTable, JointChannel, MotorBoard
 
-HUBO2_JOINTS = {f"{s}{j}" for s in "LR" for j in ("HY", "HR", "HP", "KN", "AP", "AR", "SP", "SR", "SY", "EB", "WY", "WP")}
+LIMB = ("HY", "HR", "HP", "KN", "AP", "AR", "SP", "SR", "SY", "EB", "WY", "WP")
+HUBO2_JOINTS = {f"{s}{j}" for s in "LR" for j in LIMB}
 HUBO2_JOINTS |= {"WST", "NKY", "NK1", "NK2"} | {f"{s}F{i}" for s in "LR" for i in range(1, 6)}
-DRC_JOINTS = {f"{s}{j}" for s in "LR" for j in ("HY", "HR", "HP", "KN", "AP", "AR", "SP", "SR", "SY", "EB", "WY", "WP", "WR")}
+DRC_JOINTS = {f"{s}{j}" for s in "LR" for j in (*LIMB, "WR")}
 DRC_JOINTS |= {"WST"}
 
 
@@ -41,7 +42,8 @@ def test_buses_and_boards():
             bus = table.board(j.board).bus
             leg_or_waist = j.joint[1:] in ("HY", "HR", "HP", "KN", "AP", "AR") or j.joint == "WST"
             assert bus == (0 if leg_or_waist else 1), j.joint
-        assert {s.sensor: s.bus for s in table.sensors} == {"rfoot": 0, "lfoot": 0, "pelvis": 0, "rwrist": 1, "lwrist": 1}
+        buses = {s.sensor: s.bus for s in table.sensors}
+        assert buses == {"rfoot": 0, "lfoot": 0, "pelvis": 0, "rwrist": 1, "lwrist": 1}
     assert HUBO2.board("EJMC4").kind == "5ch" and DRC_HUBO.board("EJMC4").kind == "3ch"
     assert DRC_HUBO.sensor("rfoot").sign_x == -1 and HUBO2.sensor("rfoot").sign_x == 1
 

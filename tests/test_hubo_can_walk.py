@@ -34,7 +34,7 @@ def check_walk(figures: dict) -> None:
 @pytest.mark.parametrize("platform", ["drc_hubo", "hubo2"])
 def test_twenty_steps_on_can_match_the_virtual_tier(platform, tmp_path):
     virtual = run(load_config(ROOT / "configs" / f"{platform}_mujoco.yaml", COMMON), ROOT / "scripts" / "walk.py",
-                  tmp_path / "virtual")  # fmt: skip
+                  tmp_path / "virtual")
     assert virtual.ok, virtual.message
     check_walk(virtual.summary["script"])
     backend = make_backend(load_platform(platform), "mujoco", World(), 1000.0)
@@ -43,7 +43,7 @@ def test_twenty_steps_on_can_match_the_virtual_tier(platform, tmp_path):
             channels = "[" + ", ".join(robot.channels) + "]"
             overrides = COMMON + ["driver.options.interface=virtual", f"driver.options.channels={channels}"]
             can = run(load_config(ROOT / "configs" / f"{platform}_can.yaml", overrides), ROOT / "scripts" / "walk.py",
-                      tmp_path / "can")  # fmt: skip
+                      tmp_path / "can")
         simulated_x = backend.truth().base_position[0]  # where the simulated robot behind the boards really is
     finally:
         backend.close()

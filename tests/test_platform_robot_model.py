@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from scipy.spatial.transform import Rotation
 
 from conductor.model import RobotModel

@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from test_sim_worlds import PLATFORMS
 
 from conductor.driver import DriverContext
 from conductor.errors import DriverError, SafetyError
@@ -15,7 +16,6 @@ from conductor.world import World
 from conductor_drivers.sim.mujoco_driver import MujocoDriver
 from conductor_drivers.sim.pybullet_driver import PybulletDriver
 from conductor_drivers.sim.sim_driver import TRUTH_VARIABLES, SimOptions
-from test_sim_worlds import PLATFORMS
 
 pytestmark = pytest.mark.skipif("mini_hubo" not in PLATFORMS, reason="platform mini_hubo is not present")
 DRIVERS = {"mujoco": MujocoDriver, "pybullet": PybulletDriver}

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from conductor.world import Box, Stairs, Terrain, World
-from conductor.rotations import rpy_from_quat
 from test_sim_worlds import PLATFORMS, SIMULATORS
+
+from conductor.rotations import rpy_from_quat
+from conductor.world import Box, Stairs, Terrain, World
 
 pytestmark = pytest.mark.skipif("mini_hubo" not in PLATFORMS, reason="platform mini_hubo is not present")
 
@@ -17,7 +17,7 @@ TERRAINS = {
                                           Box(x=-0.4, y=0.0, length=0.1, width=0.5, height=0.015)]),
     "slope_up": Terrain(kind="slope", slope_deg=8.0, slope_start_x=0.4),
     "slope_down": Terrain(kind="slope", slope_deg=-6.0, slope_start_x=-0.5),
-}  # fmt: skip
+}
 #: Probe points, none on an edge of the terrains above.
 PROBES = [(x, y) for x in (-1.0, -0.7, -0.4, 0.0, 0.3, 0.5, 0.7, 1.1, 1.7, 2.5) for y in (0.0, 0.3)]
 

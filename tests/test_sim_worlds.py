@@ -73,7 +73,7 @@ def sample(world, platform: Platform) -> Sample:
     zmp = combined_zmp(wrenches, poses, [f.ft_height for f in feet], threshold=1.0)
     roll, pitch, _ = truth.base_rpy
     return Sample(zmp, truth.zmp, float(sum(w[2] for w in wrenches)), float(truth.base_position[2]),
-                  float(np.hypot(roll, pitch)))  # fmt: skip
+                  float(np.hypot(roll, pitch)))
 
 
 PAIRS = [(s, p) for s in SIMULATORS for p in PLATFORMS]

@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.parametrize("simulator", ["mujoco", "pybullet"])
 @pytest.mark.parametrize("platform", ["mini_hubo", "hubo2", "drc_hubo"])
 def test_stands_ten_seconds(platform, simulator, tmp_path):
-    config = load_config(ROOT / "configs" / f"{platform}_{simulator}.yaml", ["script.duration=10", "record.rerun=false"])
+    config = load_config(ROOT / "configs" / f"{platform}_{simulator}.yaml",
+                         ["script.duration=10", "record.rerun=false"])
     result = run(config, ROOT / "scripts" / "stand.py", tmp_path)
     assert result.ok, result.message
     figures = result.summary["script"]

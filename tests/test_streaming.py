@@ -17,8 +17,7 @@ import pytest
 
 from conductor.errors import ConfigError
 from conductor.state import Schema, State
-from conductor.streaming import (DATA_HEADER, StateStreamer, StateSubscriber, StreamConfig, decode_state,
-                                 encode_state)
+from conductor.streaming import DATA_HEADER, StateStreamer, StateSubscriber, StreamConfig, decode_state, encode_state
 from conductor.zenoh_config import open_session, zenoh_config, zenoh_config_data
 from conductor_platforms import mini_hubo
 

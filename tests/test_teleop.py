@@ -17,8 +17,9 @@ import re
 import socket
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -28,8 +29,8 @@ import zenoh
 from conductor.config import load_config
 from conductor.errors import ConfigError
 from conductor.runtime import run
-from conductor.zenoh_config import open_session
 from conductor.state import Schema, State
+from conductor.zenoh_config import open_session
 from conductor_algorithms.teleop import TeleopWalking, command_params, parse_command
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_platforms import mini_hubo

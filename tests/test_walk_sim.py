@@ -58,7 +58,8 @@ def scenario(name: str, platform_name: str) -> list[str]:
     slow = [f"script.{k}={UNEVEN_SLOWDOWN * defaults[k]:.3f}" for k in ("ssp", "dsp")]
     if name == "stairs":  # one step-to pair per tread: 3 up, 3 down
         stride = tread / 2.0
-        return [*slow, "script.steps=14", "script.step_to=true", f"script.stride={stride:.4f}", "world.terrain.kind=stairs",
+        return [*slow, "script.steps=14", "script.step_to=true", f"script.stride={stride:.4f}",
+                "world.terrain.kind=stairs",
                 f"world.terrain.stairs.rise={height}", f"world.terrain.stairs.run={tread:.4f}",
                 "world.terrain.stairs.landing=0", f"world.terrain.stairs.start_x={stride:.4f}"]
     if name == "box":  # thesis Fig. 4.8: onto a box one tread long, then down its far side, one step-to pair each
@@ -137,8 +138,9 @@ def test_reach_following_pelvis_keeps_the_legs_within_their_share():
     platform = load_platform("mini_hubo")
     module = load_script(SCRIPT)
     sets = dict(item.split("=", 1) for item in scenario("stairs", "mini_hubo"))
-    terrain = Terrain(kind="stairs", stairs=Stairs(rise=HEIGHTS["mini_hubo"], run=float(sets["world.terrain.stairs.run"]),
-                                                   landing=0.0, start_x=float(sets["world.terrain.stairs.start_x"])))
+    stairs = Stairs(rise=HEIGHTS["mini_hubo"], run=float(sets["world.terrain.stairs.run"]),
+                    landing=0.0, start_x=float(sets["world.terrain.stairs.start_x"]))
+    terrain = Terrain(kind="stairs", stairs=stairs)
     params = module.Params(ssp=float(sets["script.ssp"]), dsp=float(sets["script.dsp"]), steps=14, step_to=True,
                            stride=float(sets["script.stride"]))
     robot = WalkingRobot.from_platform(platform, tuple(module.com_offset(platform)), platform.control_rate)

@@ -8,8 +8,14 @@ import numpy as np
 import pytest
 
 from conductor.world import Box, Stairs, Terrain
-from conductor_algorithms.footsteps import (Footstep, follow_path, place_footsteps, step_increments, step_table,
-                                           wrap_angle)
+from conductor_algorithms.footsteps import (
+    Footstep,
+    follow_path,
+    place_footsteps,
+    step_increments,
+    step_table,
+    wrap_angle,
+)
 
 SPACING, LENGTH, WIDTH = 0.0758, 0.11, 0.064  # Mini-Hubo
 

@@ -7,7 +7,14 @@ import pytest
 from scipy.spatial import Delaunay
 
 from conductor_algorithms.zmp import (
-    combined_zmp, contains, convex_hull, foot_zmp, in_contact, signed_distance, sole_corners, support_polygon,
+    combined_zmp,
+    contains,
+    convex_hull,
+    foot_zmp,
+    in_contact,
+    signed_distance,
+    sole_corners,
+    support_polygon,
 )
 
 

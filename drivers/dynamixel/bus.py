@@ -9,8 +9,7 @@ as the previous reply is in and checks the replies once all are
 
 from __future__ import annotations
 
-import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -11,8 +11,8 @@ line, or that fault injection removed, neither acts nor answers.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Iterator, Sequence
 
 from .backends import ServoBackend
 from .emulated_device import EmulatedDevice, EmulatedSensorNode, EmulatedServo, Outcome
@@ -47,7 +47,7 @@ class ServoChain:
     def __init__(
         self, devices: Sequence[EmulatedDevice], protocol: int, baud: float, backend: ServoBackend,
         faults: FaultInjector,
-    ):  # fmt: skip
+    ):
         self.devices = list(devices)
         self.protocol = protocol
         self.codec = codec_for(protocol)

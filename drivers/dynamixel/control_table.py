@@ -10,9 +10,10 @@ two's-complement signed, and the RX-series "bit 10 is the direction" form.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal, Mapping
+from typing import Literal
 
 import numpy as np
 

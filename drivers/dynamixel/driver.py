@@ -24,11 +24,11 @@ from conductor.driver import Driver, DriverContext
 from conductor.errors import ConfigError, DriverError, SafetyError
 from conductor.platform import Platform
 from conductor.state import State
+from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 
 from .bus import DynamixelBus
 from .calibration import load_calibration
 from .errors import DynamixelError
-from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 from .joint_map import JointMap
 from .models import RETURN_DELAY_UNIT
 from .port import Port, open_serial
@@ -90,7 +90,7 @@ class DynamixelDriver(Driver):
         for node in self.table.sensor_nodes:
             if sensors.get(node.sensor) != node.kind:
                 raise ConfigError(f"servo table: sensor node {node.id} measures {node.kind} {node.sensor!r}, "
-                                  f"which platform {platform.name} does not declare")  # fmt: skip
+                                  f"which platform {platform.name} does not declare")
         self._nodes = [(n, NodeData(NODE_TABLES[n.kind])) for n in self.table.sensor_nodes]
         model = self.joints.model
         regs = [model["present_position"], model["present_velocity"], model[model.effort_register]]
@@ -208,7 +208,7 @@ class DynamixelDriver(Driver):
             if self._held is not None:
                 self._send_goals(self._held)
             self._torque(True)
-        except Exception as exc:  # noqa: BLE001 - an e-stop must not raise
+        except Exception as exc:
             self._safe_state_error = f"{type(exc).__name__}: {exc}"
             log.error("dynamixel safe_state failed: %s", exc)
 

@@ -38,12 +38,12 @@ class Outcome(enum.Enum):
 _P1_CODE = {
     Outcome.OK: 0, Outcome.RANGE: P1Error.RANGE, Outcome.ACCESS: P1Error.RANGE, Outcome.LENGTH: P1Error.RANGE,
     Outcome.LIMIT: P1Error.ANGLE_LIMIT, Outcome.INSTRUCTION: P1Error.INSTRUCTION, Outcome.CHECKSUM: P1Error.CHECKSUM,
-}  # fmt: skip
+}
 _P2_CODE = {
     Outcome.OK: 0, Outcome.RANGE: P2Error.DATA_RANGE, Outcome.ACCESS: P2Error.ACCESS,
     Outcome.LENGTH: P2Error.DATA_LENGTH, Outcome.LIMIT: P2Error.DATA_LIMIT, Outcome.INSTRUCTION: P2Error.INSTRUCTION,
     Outcome.CHECKSUM: P2Error.CRC,
-}  # fmt: skip
+}
 #: Alarm names and their bit in the RX Shutdown / X Hardware Error Status registers.
 ALARM_BITS = {
     "input_voltage": int(HardwareError.INPUT_VOLTAGE),
@@ -223,7 +223,8 @@ class EmulatedServo(EmulatedDevice):
         self._present = (table["present_position"].address, table["present_temperature"].end)
         self._speed = "moving_speed" if "moving_speed" in table else "profile_velocity"
         rx_limits = "cw_angle_limit" in table
-        self._limits = ("cw_angle_limit", "ccw_angle_limit") if rx_limits else ("min_position_limit", "max_position_limit")
+        self._limits = (("cw_angle_limit", "ccw_angle_limit") if rx_limits
+                        else ("min_position_limit", "max_position_limit"))
         #: True when a write changed goal, speed or torque since the emulator last looked.
         self.motion_changed = False
 

@@ -106,7 +106,7 @@ class DynamixelEmulator:
         self._thread: threading.Thread | None = None
         self._stopping = False
 
-    def __enter__(self) -> "DynamixelEmulator":
+    def __enter__(self) -> DynamixelEmulator:
         self.start()
         return self
 

@@ -70,7 +70,7 @@ def build_emulator(args: argparse.Namespace) -> DynamixelEmulator:
             protocol=args.protocol or 1, ids=args.ids or tuple(range(1, 23)), model=args.model, baud=args.baud,
             return_delay_us=args.return_delay_us, sensor_nodes=args.sensor_nodes,
             model_wire_time=not args.no_wire_time, spin_us=args.spin_us,
-        )  # fmt: skip
+        )
         return DynamixelEmulator(config)
     from .physics_setup import physics_emulator  # imports a simulator: only when asked for
 
@@ -78,7 +78,7 @@ def build_emulator(args: argparse.Namespace) -> DynamixelEmulator:
         physics=args.physics, platform_name=args.platform, variant=args.variant, calibration=args.calibration,
         lockstep=args.clock == "lockstep", rate=args.rate, physics_rate=args.physics_rate, baud=args.baud,
         return_delay_us=args.return_delay_us, model_wire_time=not args.no_wire_time, protocol=args.protocol,
-    )  # fmt: skip
+    )
 
 
 def main(argv: list[str]) -> int:
@@ -102,7 +102,7 @@ def main(argv: list[str]) -> int:
         print(emu.port, flush=True)
         print(f"dynamixel emulator: protocol {cfg.protocol}.0, servos {list(cfg.ids)}, sensor nodes "
               f"{cfg.sensor_nodes or 'none'}, {cfg.baud:.0f} bps, return delay {cfg.return_delay_us:g} us; "
-              "Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+              "Ctrl-C stops", file=sys.stderr, flush=True)
         while not stop.wait(0.2):
             pass
     finally:

@@ -13,10 +13,10 @@ import numpy as np
 
 from conductor.errors import ConfigError
 from conductor.platform import Platform
+from conductor_platforms.dynamixel_tables import ServoTable
 
 from .calibration import Calibration
 from .control_table import ControlTable
-from conductor_platforms.dynamixel_tables import ServoTable
 from .models import servo_model
 
 

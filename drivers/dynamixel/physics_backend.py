@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -29,7 +29,6 @@ from conductor_drivers.sim.world import PhysicsWorld
 
 from .backends import ServoState
 from .joint_map import JointMap
-
 
 #: Largest deficit the real-time clock makes up by stepping faster [s].
 MAX_LAG = 0.05

@@ -8,10 +8,10 @@ the virtual tier, so the mini tier's driver moves the same simulated robot.
 from __future__ import annotations
 
 from conductor.runtime import load_platform
+from conductor_platforms.dynamixel_tables import hardware_of
 
 from .calibration import load_calibration
 from .emulator import DynamixelEmulator, EmulatorConfig
-from conductor_platforms.dynamixel_tables import hardware_of
 from .joint_map import JointMap
 from .physics_backend import PhysicsBackend
 
@@ -33,7 +33,7 @@ def physics_emulator(
     physics: str, platform_name: str, variant: str | None = None, calibration: str | None = None,
     lockstep: bool = True, rate: float | None = None, physics_rate: float = 1000.0, baud: float = 1_000_000,
     return_delay_us: float = 0.0, model_wire_time: bool = True, protocol: int | None = None, world=None,
-) -> DynamixelEmulator:  # fmt: skip
+) -> DynamixelEmulator:
     """An emulator (not started) whose servos and sensor nodes are a simulated ``platform_name``.
 
     Args:
@@ -62,5 +62,5 @@ def physics_emulator(
         protocol=protocol or table.protocol, ids=tuple(int(i) for i in joints.ids), model=joints.model.model,
         baud=baud, return_delay_us=return_delay_us, sensor_nodes={n.id: n.kind for n in table.sensor_nodes},
         model_wire_time=model_wire_time,
-    )  # fmt: skip
+    )
     return DynamixelEmulator(config, backend)

@@ -64,7 +64,7 @@ class Parser(StreamParser):
     def feed(self, data: bytes | bytearray) -> list[Packet]:
         """Add ``data`` and return every complete frame, in arrival order."""
         if (not self._buf and len(data) >= 6 and data[3] == len(data) - 4 and data[:2] == HEADER and data[2] != 0xFF
-                and checksum(data[2:-1]) == data[-1]):  # fmt: skip
+                and checksum(data[2:-1]) == data[-1]):
             # exactly one frame, as when the bus reads a reply of known length: no buffering
             if self.status:
                 return [Packet(data[2], Instruction.STATUS, bytes(data[4:-1]))]

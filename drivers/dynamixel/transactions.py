@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 from . import status_error
 from .errors import CorruptReplyError, NoReplyError, ServoStatusError

@@ -88,7 +88,8 @@ def controllers_on(poller: Poller, maps: list[BoardMap], reply_timeout: float, t
     waiting = list(maps)
     while waiting:
         statuses = _statuses(poller, waiting, reply_timeout)
-        waiting = [bm for bm in waiting if not all(statuses[bm.board.name][j.channel].controller_on for j, _ in bm.joints)]
+        waiting = [bm for bm in waiting
+                   if not all(statuses[bm.board.name][j.channel].controller_on for j, _ in bm.joints)]
         if waiting and time.monotonic() > deadline:
             raise DriverError(f"hubo_can: controller did not switch on within {timeout:.2f} s on "
                               + ", ".join(f"{bm.board.name} (joints {bm.joint_names})" for bm in waiting))

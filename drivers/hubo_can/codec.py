@@ -22,11 +22,19 @@ references and drove the Hubo2+ fingers open-loop.
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
-from conductor_drivers.hubo_can.frame import (CURRENT_BASE, ENC_BASE, REF_BASE, Frame, FrameError, expect_dlc,
-                                              expect_min_dlc, info_id)
+from conductor_drivers.hubo_can.frame import (
+    CURRENT_BASE,
+    ENC_BASE,
+    REF_BASE,
+    Frame,
+    FrameError,
+    expect_dlc,
+    expect_min_dlc,
+    info_id,
+)
 from conductor_platforms.hubo_can_boards import MotorBoard
 
 SM24_MAX = 0x7FFFFF
@@ -68,7 +76,8 @@ def _int16s(values: Sequence[int], board: MotorBoard) -> bytes:
 def _check_channels(board: MotorBoard, counts: Sequence[int]) -> None:
     allowed = (1, 2) if board.kind == "2ch" else (board.channels,)
     if len(counts) not in allowed:
-        raise ValueError(f"{board.name} ({board.kind}) takes {' or '.join(map(str, allowed))} values, got {len(counts)}")
+        raise ValueError(f"{board.name} ({board.kind}) takes {' or '.join(map(str, allowed))} values, "
+                         f"got {len(counts)}")
 
 
 def reference_frames(board: MotorBoard, counts: Sequence[int]) -> list[Frame]:

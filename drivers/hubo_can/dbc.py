@@ -18,10 +18,19 @@ import sys
 from collections import defaultdict
 
 from conductor_drivers.hubo_can.commands import LIMIT_CHANNELS, Cmd
-from conductor_drivers.hubo_can.frame import (CMD_ID, CURRENT_BASE, ENC_BASE, FT_BASE, IMU_BASE, REF_BASE,
-                                              SENSOR_REQUEST_ID, STATUS_BASE, info_id)
+from conductor_drivers.hubo_can.frame import (
+    CMD_ID,
+    CURRENT_BASE,
+    ENC_BASE,
+    FT_BASE,
+    IMU_BASE,
+    REF_BASE,
+    SENSOR_REQUEST_ID,
+    STATUS_BASE,
+    info_id,
+)
 from conductor_drivers.hubo_can.sensors import POWER_REPLY_ID
-from conductor_drivers.hubo_can.status import NARROW_BITS, WIDE_BITS, FLAG_NAMES
+from conductor_drivers.hubo_can.status import FLAG_NAMES, NARROW_BITS, WIDE_BITS
 from conductor_platforms.hubo_can_boards import CHANNELS, POWER_BOARD_BNO, TABLES, HuboCanTable
 
 HEADER = 'VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: Driver Boards\n'
@@ -45,22 +54,25 @@ def _msg(can_id: int, name: str, dlc: int, sender: str, signals: list[str]) -> s
     return "\n".join([f"BO_ {can_id} {name}: {dlc} {sender}", *signals]) + "\n"
 
 
+def _mux(code: int) -> str:
+    return f"m{int(code)}"
+
+
 def _command_message() -> str:
-    mux = lambda code: f"m{int(code)}"  # noqa: E731
     sigs = [_sig("BNO", 0, 8), _sig("CMD", 8, 8, mux="M"),
-            _sig("CAN_RATE", 16, 8, unit="ms", mux=mux(Cmd.BOARD_INFO)),
-            _sig("ENC_PART", 16, 8, mux=mux(Cmd.ENCODER)),
-            _sig("ZERO_CHANNEL", 16, 8, mux=mux(Cmd.ZERO_ENCODER)),
-            _sig("DRIVER_ON", 16, 8, mux=mux(Cmd.DRIVER)),
-            _sig("CONTROL_MODE", 16, 8, mux=mux(Cmd.CONTROL_MODE)),
-            _sig("HOME_ARG", 16, 8, mux=mux(Cmd.HOME)),
-            _sig("NULL_TARGET", 16, 8, mux=mux(Cmd.NULL_SENSOR))]
+            _sig("CAN_RATE", 16, 8, unit="ms", mux=_mux(Cmd.BOARD_INFO)),
+            _sig("ENC_PART", 16, 8, mux=_mux(Cmd.ENCODER)),
+            _sig("ZERO_CHANNEL", 16, 8, mux=_mux(Cmd.ZERO_ENCODER)),
+            _sig("DRIVER_ON", 16, 8, mux=_mux(Cmd.DRIVER)),
+            _sig("CONTROL_MODE", 16, 8, mux=_mux(Cmd.CONTROL_MODE)),
+            _sig("HOME_ARG", 16, 8, mux=_mux(Cmd.HOME)),
+            _sig("NULL_TARGET", 16, 8, mux=_mux(Cmd.NULL_SENSOR))]
     for ch, code in enumerate((Cmd.POS_GAIN_0, Cmd.POS_GAIN_1)):
-        sigs += [_sig(f"{g}{ch}", 16 + 16 * i, 16, mux=mux(code)) for i, g in enumerate(("KP", "KI", "KD"))]
+        sigs += [_sig(f"{g}{ch}", 16 + 16 * i, 16, mux=_mux(code)) for i, g in enumerate(("KP", "KI", "KD"))]
     for prefix, base in (("LLIM", Cmd.LOWER_LIMIT), ("ULIM", Cmd.UPPER_LIMIT)):
         for ch in range(LIMIT_CHANNELS):
-            sigs += [_sig(f"{prefix}_FLAGS_{ch}", 16, 8, mux=mux(base + ch)),
-                     _sig(f"{prefix}_{ch}", 24, 32, signed=True, mux=mux(base + ch))]
+            sigs += [_sig(f"{prefix}_FLAGS_{ch}", 16, 8, mux=_mux(base + ch)),
+                     _sig(f"{prefix}_{ch}", 24, 32, signed=True, mux=_mux(base + ch))]
     return _msg(CMD_ID, "BoardCommand", 8, "Driver", sigs)
 
 
@@ -113,7 +125,8 @@ def _sensor_messages(tables: list[HuboCanTable]) -> list[str]:
         seen.add(sensor.sbno)
         name = sensor.sensor.upper()
         if sensor.kind == "ft":
-            sigs = [_sig("MX", 0, 16, True, 0.01, "N.m", rx="Driver"), _sig("MY", 16, 16, True, 0.01, "N.m", rx="Driver"),
+            sigs = [_sig("MX", 0, 16, True, 0.01, "N.m", rx="Driver"),
+                    _sig("MY", 16, 16, True, 0.01, "N.m", rx="Driver"),
                     _sig("FZ", 32, 16, True, 0.1, "N", rx="Driver")]
             out.append(_msg(FT_BASE + sensor.sbno, f"FT_{name}", 6, "Boards", sigs))
             if name.endswith("FOOT"):
@@ -147,7 +160,8 @@ def dbc_text(tables: list[HuboCanTable] | None = None) -> str:
     messages.append(_msg(info_id(POWER_BOARD_BNO), "INFO_POWER", 2, "Boards",
                          [_sig("CHANNELS", 0, 8, rx="Driver"), _sig("CAN_RATE", 8, 8, unit="ms", rx="Driver")]))
     comments = [
-        f'CM_ BO_ {CMD_ID} "Board command: BNO, command code (multiplexor), arguments; short commands carry fewer bytes.";',
+        f'CM_ BO_ {CMD_ID} "Board command: BNO, command code (multiplexor), arguments; '
+        'short commands carry fewer bytes.";',
         'CM_ "Hubo motor-controller CAN protocol (hubo-ach). References: Mn_MAG with Mn_SIGN = 1 means -Mn_MAG counts. '
         '2-channel currents: ((CURn_HI << 2) | CURn_LO) * 0.01 A. 5-channel boards: the DLC-6 reference and encoder '
         'frames carry channels 0-2, a DLC-4 frame on the same id channels 3-4. EJMC4/5 current bytes: DRC-Hubo (3ch) '

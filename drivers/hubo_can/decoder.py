@@ -9,12 +9,12 @@ anything else, whatever the bytes (fuzzed in ``tests/test_hubo_can_fuzz.py``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
 from conductor_drivers.hubo_can import codec, sensors, status
-from conductor_drivers.hubo_can.frame import (CURRENT_BASE, ENC_BASE, FT_BASE, IMU_BASE, STATUS_BASE, Frame,
-                                              info_id)
+from conductor_drivers.hubo_can.frame import CURRENT_BASE, ENC_BASE, FT_BASE, IMU_BASE, STATUS_BASE, Frame, info_id
 from conductor_platforms.hubo_can_boards import POWER_BOARD_BNO, HuboCanTable
 
 ReplyKind = Literal["encoder", "status", "current", "ft", "imu", "tilt", "info", "power"]

@@ -222,7 +222,7 @@ class HuboCanDriver(Driver):
                 for bm in self.maps:
                     for frame in reference_frames(bm, self.hold_pose):
                         self._send_quietly(bm.board.bus, frame)
-        except Exception as exc:  # noqa: BLE001 - an e-stop must not raise; reported in metrics()
+        except Exception as exc:
             self.safe_state_error = f"{type(exc).__name__}: {exc}"
 
     def close(self) -> None:

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from conductor.rotations import rpy_from_quat
 from conductor_drivers.hubo_can import codec, commands, sensors, status
 from conductor_drivers.hubo_can.commands import Cmd, Command, SensorRequest
 from conductor_drivers.hubo_can.emu_backend import JointBackend
 from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.status import ERROR_FLAGS, HOME_OK, MotorStatus
-from conductor.rotations import rpy_from_quat
 from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT, JointChannel, MotorBoard, SensorBoard
 
 

@@ -26,8 +26,9 @@ import random
 import threading
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import can
 import numpy as np
@@ -36,8 +37,13 @@ from conductor.platform import Platform
 from conductor_drivers.hubo_can.busload import BusMeter
 from conductor_drivers.hubo_can.commands import Cmd, decode_command
 from conductor_drivers.hubo_can.emu_backend import FirstOrderBackend, JointBackend
-from conductor_drivers.hubo_can.emu_boards import (BoardConfig, EmulatedMotorBoard, EmulatedPowerBoard,
-                                                   EmulatedSensorBoard, Joints)
+from conductor_drivers.hubo_can.emu_boards import (
+    BoardConfig,
+    EmulatedMotorBoard,
+    EmulatedPowerBoard,
+    EmulatedSensorBoard,
+    Joints,
+)
 from conductor_drivers.hubo_can.faults import Fault
 from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, CMD_ID, REF_BASE, SENSOR_REQUEST_ID, Frame, FrameError
 from conductor_platforms.hubo_can_boards import HuboCanTable
@@ -120,7 +126,7 @@ class HuboCanEmulator:
 
     # -- lifecycle -------------------------------------------------------------
 
-    def start(self) -> "HuboCanEmulator":
+    def start(self) -> HuboCanEmulator:
         """Start serving both buses (and the clock thread in real time)."""
         self._stop.clear()
         targets = [(self._serve, (b,)) for b in range(2)]
@@ -142,7 +148,7 @@ class HuboCanEmulator:
             thread.join(timeout=2.0)
         self._threads.clear()
 
-    def __enter__(self) -> "HuboCanEmulator":
+    def __enter__(self) -> HuboCanEmulator:
         return self.start()
 
     def __exit__(self, *exc: Any) -> None:

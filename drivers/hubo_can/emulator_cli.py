@@ -23,8 +23,8 @@ import sys
 import threading
 import time
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from conductor.errors import ConductorError
 from conductor.platform import Platform

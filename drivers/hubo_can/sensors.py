@@ -118,7 +118,8 @@ class PowerReading:
 
 def power_frame(reading: PowerReading) -> Frame:
     """Power-board reply (id 0x6E)."""
-    return Frame(POWER_REPLY_ID, struct.pack("<2H", _u16(reading.voltage, POWER_SCALE), _u16(reading.current, POWER_SCALE)))
+    data = struct.pack("<2H", _u16(reading.voltage, POWER_SCALE), _u16(reading.current, POWER_SCALE))
+    return Frame(POWER_REPLY_ID, data)
 
 
 def decode_power(frame: Frame) -> PowerReading:

@@ -29,7 +29,7 @@ WIDE_BITS = {
     "driver_fault": (1, 4), "motor_fail0": (1, 5), "motor_fail1": (1, 6),
     "lower_limit_error": (2, 0), "upper_limit_error": (2, 1), "velocity_error": (2, 2),
     "acceleration_error": (2, 3), "temperature_error": (2, 4),
-}  # fmt: skip
+}
 #: Bit order of the 1-byte layout.
 NARROW_BITS = ("driver_on", "controller_on", "current_mode", "limit_switch", "jam", "pwm_saturated",
                 "big_error", "encoder_error")
@@ -42,7 +42,7 @@ FLAG_NAMES = {
     "jam": "JAM", "pwm_saturated": "PWM", "big_error": "BIG", "encoder_error": "ENC", "driver_fault": "FLT",
     "motor_fail0": "MO0", "motor_fail1": "MO1", "lower_limit_error": "LLE", "upper_limit_error": "ULE",
     "velocity_error": "VEL", "acceleration_error": "ACC", "temperature_error": "TMP",
-}  # fmt: skip
+}
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class MotorStatus:
         """True once homed OK, False while not homed or failed, None when not reported."""
         return None if self.home_state is None else self.home_state == HOME_OK
 
-    def with_flags(self, **flags: bool | int | None) -> "MotorStatus":
+    def with_flags(self, **flags: bool | int | None) -> MotorStatus:
         """A copy with some fields changed."""
         return replace(self, **flags)
 

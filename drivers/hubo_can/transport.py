@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import socket
 import threading
-from typing import Literal, Sequence
+from collections.abc import Sequence
+from typing import Literal
 from urllib.parse import urlparse
 
 import can
@@ -109,7 +110,7 @@ class RemoteHub:
         """``ws://127.0.0.1:PORT/`` of each channel, for :func:`open_bus` with ``remote``."""
         return [f"ws://{self.HOST}:{server.server_port}/" for server in self._servers]
 
-    def start(self) -> "RemoteHub":
+    def start(self) -> RemoteHub:
         """Serve in background threads."""
         for server in self._servers:
             thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1},

@@ -26,16 +26,16 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the import
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
-from conductor.platform import Platform, Sensor  # noqa: E402
-from conductor.world import World  # noqa: E402
-from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure  # noqa: E402
-from conductor.rotations import rpy_from_quat  # noqa: E402
-from conductor_drivers.sim.gains import JointGains  # noqa: E402
-from conductor_drivers.sim.terrain import terrain_solids  # noqa: E402
-from conductor_drivers.sim.world import Truth  # noqa: E402
+from conductor.platform import Platform, Sensor
+from conductor.rotations import rpy_from_quat
+from conductor.world import World
+from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
+from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.terrain import terrain_solids
+from conductor_drivers.sim.world import Truth
 
 #: Geom group of the terrain (rendered, and the only group rays see).
 TERRAIN_GROUP = 2
@@ -137,7 +137,7 @@ class MujocoWorld(SimWorld):
         spec.add_texture(
             name="floor", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
             rgb1=[0.75, 0.75, 0.72], rgb2=[0.35, 0.38, 0.42], width=256, height=256,
-        )  # fmt: skip
+        )
         material = spec.add_material(name="floor", texrepeat=[4.0, 4.0], texuniform=True)
         textures = list(material.textures)
         textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
@@ -153,7 +153,7 @@ class MujocoWorld(SimWorld):
             world.add_geom(
                 name=f"terrain_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=solid.half_size, pos=solid.center,
                 quat=solid.quaternion_wxyz(), rgba=[0.55, 0.45, 0.35, 1.0], **common,
-            )  # fmt: skip
+            )
         sun = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
         world.add_light(name="sun", type=sun, dir=[0.3, 0.2, -1.0], pos=[0, 0, 5], castshadow=False)
 

@@ -49,9 +49,9 @@ import pybullet as p
 import pybullet_data
 
 from conductor.platform import Platform
+from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
-from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor_drivers.sim.gains import SERVO_FREQUENCY, JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
@@ -154,7 +154,7 @@ class PybulletWorld(SimWorld):
             self._call(
                 p.changeDynamics, body, -1,
                 contactStiffness=stiffness / CONTACT_POINTS, contactDamping=damping / CONTACT_POINTS,
-            )  # fmt: skip
+            )
 
     def _add_solid(self, solid) -> int:
         half = solid.half_size.tolist()
@@ -238,7 +238,7 @@ class PybulletWorld(SimWorld):
             p.setJointMotorControlArray, self.robot, self._joints, p.POSITION_CONTROL,
             targetPositions=targets.tolist(), targetVelocities=[0.0] * len(self._joints),
             forces=forces.tolist(), positionGains=self._position_gains, velocityGains=self._velocity_gains,
-        )  # fmt: skip
+        )
 
     # -- kinematics ---------------------------------------------------------
 

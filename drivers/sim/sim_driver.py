@@ -157,7 +157,7 @@ class SimDriver(Driver):
             else:
                 self.world.set_targets(self.world.joint_state()[0])
                 self.world.set_torque_enabled(np.ones(n, dtype=bool))
-        except Exception as exc:  # noqa: BLE001 - an e-stop must not raise; report it in metrics()
+        except Exception as exc:
             self._safe_state_error = f"{type(exc).__name__}: {exc}"
 
     def close(self) -> None:
