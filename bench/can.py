@@ -22,6 +22,7 @@ Figures are for the machine it runs on; the emulator shares the process.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import time
 from pathlib import Path
@@ -44,6 +45,8 @@ from conductor_drivers.hubo_can.state_map import board_maps, reference_frames
 
 PERIOD = 0.005
 DBC = Path(hubo_can.__file__).with_name("hubo.dbc")
+# hubo.dbc has several messages per id (one per frame length); cantools warns about each shared id.
+logging.getLogger("cantools.database").setLevel(logging.ERROR)
 
 
 def rate(fn, seconds: float) -> float:
@@ -74,7 +77,8 @@ def codec_bench(robot, seconds: float) -> None:
             sensors.decode_ft(frame)
         sensors.decode_imu(imu)
 
-    ref_msgs = [db.get_message_by_frame_id(0x10 + bm.board.bno) for bm in maps]
+    by_frame = dbc_messages(db)
+    ref_msgs = [by_frame[(0x10 + bm.board.bno, 6)] for bm in maps]
 
     def peer():
         for bm, msg in zip(maps, ref_msgs):
@@ -85,7 +89,7 @@ def codec_bench(robot, seconds: float) -> None:
             else:
                 msg.encode({f"R{c}": counts[c] for c in range(3)})
         for frame in replies + ft + [imu]:
-            db.decode_message(frame.can_id, frame.data)
+            by_frame[(frame.can_id, frame.dlc)].decode(frame.data)
 
     ours_hz, peer_hz = rate(ours, seconds), rate(peer, seconds)
     print(f"codec, one DRC-Hubo cycle ({len(maps)} references, {len(replies) + len(ft) + 1} replies):")
@@ -93,7 +97,12 @@ def codec_bench(robot, seconds: float) -> None:
           f"cantools/conductor x{ours_hz / peer_hz:.2f}")
 
 
-def sequential_cycle(robot, buses, db, maps, q) -> int:
+def dbc_messages(db) -> dict:
+    """DBC messages by (CAN id, length): several share an id (``conductor_drivers.hubo_can.dbc``)."""
+    return {(m.frame_id, m.length): m for m in db.messages}
+
+
+def sequential_cycle(robot, buses, messages, maps, q) -> int:
     """hubo-ach's pattern with python-can + cantools: one request, wait for its reply, next."""
     frames = 0
     for bm in maps:
@@ -106,7 +115,7 @@ def sequential_cycle(robot, buses, db, maps, q) -> int:
     for bus, frame in requests:
         buses[bus].send(can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False))
         msg = buses[bus].recv(1.0)
-        db.decode_message(msg.arbitration_id, msg.data)
+        messages[(msg.arbitration_id, msg.dlc)].decode(msg.data)
         frames += 2
     return frames
 
@@ -136,12 +145,12 @@ def cycle_bench(seconds: float) -> None:
         loads = [m.summary(PERIOD)["load"] for m in meters]
         driver.close()
 
-        db = cantools.database.load_file(str(DBC))
+        messages = dbc_messages(cantools.database.load_file(str(DBC)))
         maps = board_maps(robot.platform, robot.table)
         q = robot.emulator.joint_state()[0]
         buses = [can.Bus(interface="virtual", channel=ch, receive_own_messages=False) for ch in robot.channels]
-        sequential_cycle(robot, buses, db, maps, q)
-        peer_hz = rate(lambda: sequential_cycle(robot, buses, db, maps, q), seconds)
+        sequential_cycle(robot, buses, messages, maps, q)
+        peer_hz = rate(lambda: sequential_cycle(robot, buses, messages, maps, q), seconds)
         for bus in buses:
             bus.shutdown()
 
