@@ -2,7 +2,8 @@
 
 Rows are buffered in memory and flushed every ``flush_period`` seconds of run
 time. Each flush writes a *closed* Parquet file ``log/part-NNNNN.parquet`` (one
-column per variable, plus ``tick``), so a crash or an e-stop can lose at most
+column per variable, plus ``tick``; units and descriptions in the schema metadata,
+see :mod:`conductor.log_schema`), so a crash or an e-stop can lose at most
 the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
 flushes those too. Files are written by a background thread, so a flush costs
 the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
@@ -15,6 +16,7 @@ from __future__ import annotations
 import fnmatch
 import queue
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +25,12 @@ import pyarrow.parquet as pq
 import rerun as rr
 
 from conductor.config import RecordConfig
+from conductor.log_schema import arrow_schema
 from conductor.state import Schema, State
+
+#: Called by the writer thread with each flushed block: (rows (n, len(schema)), the block's
+#: ``sim_time`` index, the recording). Logs extra rerun columns computed from the rows.
+ColumnLogger = Callable[[np.ndarray, Sequence[rr.TimeColumn], rr.RecordingStream], None]
 
 
 def entity_path(variable: str) -> str:
@@ -54,7 +61,7 @@ class Recorder:
         self._parts = 0
         self.rows_written = 0
         self.log_dir = self.out_dir / "log"
-        self._arrow_schema = pa.schema([("tick", pa.int64())] + [(n, pa.float64()) for n in schema.names])
+        self._arrow_schema = arrow_schema(schema)  # units and descriptions per column (conductor/log_schema.py)
         if config.parquet:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             for old in self.log_dir.glob("part-*.parquet"):
@@ -62,6 +69,7 @@ class Recorder:
         self.rec: rr.RecordingStream | None = None
         self._rerun_columns: list[tuple[int, str]] = []
         self._points2d: list[tuple[str, int, int]] = []
+        self._column_loggers: list[ColumnLogger] = []
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
@@ -78,6 +86,10 @@ class Recorder:
     def add_points2d(self, entity: str, x: str, y: str) -> None:
         """Also log variables ``x`` and ``y`` as a moving 2D point ``entity`` (top views)."""
         self._points2d.append((entity, self.schema.index(x), self.schema.index(y)))
+
+    def add_column_logger(self, logger: ColumnLogger) -> None:
+        """Also call ``logger`` on every flushed block, in the writer thread (e.g. the 3D robot)."""
+        self._column_loggers.append(logger)
 
     def log_static(self, entity: str, archetype: object) -> None:
         """Log timeless geometry (planned footprints, terrain outline) to the recording."""
@@ -122,6 +134,8 @@ class Recorder:
             for entity, ix, iy in self._points2d:
                 points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
                 rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
+            for logger in self._column_loggers:
+                logger(rows, index, self.rec)
             self.rec.flush()
         self.rows_written += len(rows)
 

@@ -43,12 +43,23 @@ class Variable:
     description: str = ""
 
 
-JOINT_FIELDS = (("ref", "rad"), ("cmd", "rad"), ("pos", "rad"), ("vel", "rad/s"), ("tau", "N*m"))
-FT_FIELDS = (("fx", "N"), ("fy", "N"), ("fz", "N"), ("mx", "N*m"), ("my", "N*m"), ("mz", "N*m"))
+#: (field, unit, description) of every joint's variables; ``{}`` is the joint name.
+JOINT_FIELDS = (
+    ("ref", "rad", "reference of joint {} written by the algorithms"),
+    ("cmd", "rad", "command to joint {} after the safety layer, sent by the driver"),
+    ("pos", "rad", "measured position of joint {}"),
+    ("vel", "rad/s", "measured velocity of joint {}"),
+    ("tau", "N*m", "estimated actuator torque of joint {}"),
+)
+#: (field, unit, description) of a force/torque sensor's variables; ``{}`` is the sensor name.
+FT_FIELDS = tuple(
+    (f"f{a}", "N", f"ground-reaction force along {a} on sensor {{}}, at its origin, foot frame") for a in "xyz"
+) + tuple((f"m{a}", "N*m", f"ground-reaction moment about {a} at the origin of sensor {{}}, foot frame") for a in "xyz")
+#: (field, unit, description) of an IMU's variables; ``{}`` is the sensor name.
 IMU_FIELDS = (
-    ("qw", "1"), ("qx", "1"), ("qy", "1"), ("qz", "1"),
-    ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"),
-    ("ax", "m/s^2"), ("ay", "m/s^2"), ("az", "m/s^2"),
+    *((f"q{a}", "1", f"orientation quaternion {a} of IMU {{}} in the world") for a in "wxyz"),
+    *((f"w{a}", "rad/s", f"angular rate about {a} of IMU {{}}, body frame") for a in "xyz"),
+    *((f"a{a}", "m/s^2", f"proper acceleration along {a} of IMU {{}}, body frame") for a in "xyz"),
 )
 DERIVED = (
     Variable("zmp.x", "m", "ZMP from ankle F/T, world frame"),
@@ -63,12 +74,12 @@ DERIVED = (
 def platform_variables(platform: Platform) -> list[Variable]:
     """All variables a platform owns: joints field-major, then sensors, then derived."""
     out: list[Variable] = []
-    for field_name, unit in JOINT_FIELDS:
-        out += [Variable(f"joint.{j.name}.{field_name}", unit) for j in platform.joints]
+    for field_name, unit, text in JOINT_FIELDS:
+        out += [Variable(f"joint.{j.name}.{field_name}", unit, text.format(j.name)) for j in platform.joints]
     for sensor in platform.sensors_of("ft"):
-        out += [Variable(f"ft.{sensor.name}.{f}", u) for f, u in FT_FIELDS]
+        out += [Variable(f"ft.{sensor.name}.{f}", u, text.format(sensor.name)) for f, u, text in FT_FIELDS]
     for sensor in platform.sensors_of("imu"):
-        out += [Variable(f"imu.{sensor.name}.{f}", u) for f, u in IMU_FIELDS]
+        out += [Variable(f"imu.{sensor.name}.{f}", u, text.format(sensor.name)) for f, u, text in IMU_FIELDS]
     return out + list(DERIVED)
 
 
