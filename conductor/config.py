@@ -78,12 +78,15 @@ class RecordConfig:
         rerun: write ``run.rrd``.
         flush_period: seconds of run time between flushes to disk [s].
         include: glob patterns of variables logged to rerun (Parquet keeps all).
+        robot: with ``rerun``, also the 3D robot posed every tick, CoM, ZMP, forces and
+            support polygon (``conductor/robot_view.py``).
     """
 
     parquet: bool = True
     rerun: bool = True
     flush_period: float = field(default=0.5, metadata={"min": 0.01, "max": 60.0})
     include: list[str] = field(default_factory=lambda: ["*"])
+    robot: bool = True
 
 
 @dataclass

@@ -6,7 +6,9 @@ A script opts in with two calls (see ``docs/dashboards.md``):
   logged once as static ``SeriesLines``) and, for walking, :func:`setup_top_view`
   (moving ZMP/CoM points and static footprints under ``top/``);
 - ``blueprint(ctx)`` returns :func:`walking_blueprint` or :func:`standing_blueprint`
-  built from :func:`recorded_names`.
+  built from :func:`recorded_names`, with ``robot=ctx.config.record.robot``: the
+  viewer then opens on the 3D robot (:func:`robot_view`, entities of
+  ``conductor/robot_view.py``, which the runtime logs for every run).
 
 A blueprint only shows series whose variables the run records, so the same
 script gives a clean dashboard with or without a simulator (``truth.*``) or a
@@ -28,25 +30,25 @@ import rerun.blueprint as rrb
 from scipy.spatial import ConvexHull
 
 from conductor.loop import stage_names
+from conductor.palette import (
+    LATENESS,
+    LEFT_FOOT,
+    MEASURED,
+    MEASURED_RIGHT,
+    PLANNED,
+    PLANNED_RIGHT,
+    RIGHT_FOOT,
+    SUPPORT,
+    TRUTH,
+    ZMP_POINT,
+    Color,
+)
 from conductor.platform import Platform
 from conductor.recording import entity_path
 from conductor.runtime import build_driver
 from conductor.script import ScriptContext
 from conductor.state import Schema
 from conductor.timing import timing_variables
-
-Color = tuple[int, int, int]
-
-PLANNED: Color = (230, 126, 34)
-MEASURED: Color = (41, 128, 185)
-TRUTH: Color = (39, 174, 96)
-PLANNED_RIGHT: Color = (241, 196, 15)
-MEASURED_RIGHT: Color = (142, 68, 173)
-LATENESS: Color = (192, 57, 43)
-ZMP_POINT: Color = (231, 76, 60)
-LEFT_FOOT: Color = (52, 152, 219)
-RIGHT_FOOT: Color = (155, 89, 182)
-SUPPORT: Color = (149, 165, 166)
 
 #: Joint suffixes of one hubo-ach leg, hip to ankle.
 LEG_SUFFIXES = ("HY", "HR", "HP", "KN", "AP", "AR")
@@ -155,20 +157,26 @@ def sole_outline(x: float, y: float, yaw: float, length: float, width: float) ->
     return local @ np.array([[c, s], [-s, c]]) + (x, y)
 
 
-def footprint_strips(positions: np.ndarray, yaws: np.ndarray, length: float, width: float,
-                     colors: Sequence[Color] | None = None) -> rr.LineStrips2D:
-    """Closed sole rectangles at ``positions`` (N, 2) [m] with headings ``yaws`` (N,) [rad]."""
+def footprint_outlines(positions: np.ndarray, yaws: np.ndarray, length: float, width: float) -> list[np.ndarray]:
+    """Closed sole rectangles (5, 2) at ``positions`` (N, 2) [m] with headings ``yaws`` (N,) [rad]."""
     positions = np.asarray(positions, dtype=float).reshape(-1, 2)
     yaws = np.broadcast_to(np.asarray(yaws, dtype=float), (len(positions),))
     strips = []
     for (x, y), yaw in zip(positions, yaws):
         corners = sole_outline(x, y, yaw, length, width)
         strips.append(np.vstack([corners, corners[:1]]))
-    return rr.LineStrips2D(strips, colors=colors, radii=rr.Radius.ui_points(1.5))
+    return strips
 
 
-def double_support_strips(footholds: Sequence[Foothold], length: float, width: float) -> rr.LineStrips2D:
-    """Planned double-support polygons: the convex hull of both feet after the start and after each step.
+def footprint_strips(positions: np.ndarray, yaws: np.ndarray, length: float, width: float,
+                     colors: Sequence[Color] | None = None) -> rr.LineStrips2D:
+    """:func:`footprint_outlines` as 2D line strips."""
+    return rr.LineStrips2D(footprint_outlines(positions, yaws, length, width), colors=colors,
+                           radii=rr.Radius.ui_points(1.5))
+
+
+def double_support_outlines(footholds: Sequence[Foothold], length: float, width: float) -> list[np.ndarray]:
+    """Planned double-support polygons, closed: the convex hull of both feet after the start and after each step.
 
     In single support the polygon is the stance sole, which the footprints already draw.
     """
@@ -180,7 +188,18 @@ def double_support_strips(footholds: Sequence[Foothold], length: float, width: f
             corners = np.vstack([sole_outline(f.x, f.y, f.yaw, length, width) for f in latest.values()])
             hull = corners[ConvexHull(corners).vertices]
             strips.append(np.vstack([hull, hull[:1]]))
-    return rr.LineStrips2D(strips, colors=SUPPORT, radii=rr.Radius.ui_points(1.0))
+    return strips
+
+
+def double_support_strips(footholds: Sequence[Foothold], length: float, width: float) -> rr.LineStrips2D:
+    """:func:`double_support_outlines` as 2D line strips."""
+    return rr.LineStrips2D(double_support_outlines(footholds, length, width), colors=SUPPORT,
+                           radii=rr.Radius.ui_points(1.0))
+
+
+def on_ground(strips: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """2D strips (k, 2) lifted to the ground plane z = 0 (k, 3)."""
+    return [np.column_stack([s, np.zeros(len(s))]) for s in strips]
 
 
 def setup_top_view(ctx: ScriptContext, footprints: Sequence[Foothold] = ()) -> None:
@@ -189,7 +208,8 @@ def setup_top_view(ctx: ScriptContext, footprints: Sequence[Foothold] = ()) -> N
     Call at the end of ``build`` (it reads the run's variables). Adds to ``ctx.points2d``
     every :data:`TOP_POINTS` entry whose variables exist, with a static color and
     radius, and, when ``footprints`` are given, ``top/footprints`` (left blue, right
-    purple) and ``top/support`` (:func:`double_support_strips`).
+    purple) and ``top/support`` (:func:`double_support_strips`); with ``record.robot``,
+    the same outlines on the ground of the 3D view (``world/footprints``, ``world/support_plan``).
     """
     names = set(run_schema(ctx).names)
     foot = ctx.platform.foot("left")
@@ -204,6 +224,13 @@ def setup_top_view(ctx: ScriptContext, footprints: Sequence[Foothold] = ()) -> N
         colors = [LEFT_FOOT if f.side == "left" else RIGHT_FOOT for f in footprints]
         ctx.static.append(("top/footprints", footprint_strips(positions, yaws, foot.length, foot.width, colors)))
         ctx.static.append(("top/support", double_support_strips(footprints, foot.length, foot.width)))
+        if ctx.config.record.robot:
+            outlines = on_ground(footprint_outlines(positions, yaws, foot.length, foot.width))
+            hulls = on_ground(double_support_outlines(footprints, foot.length, foot.width))
+            ctx.static.append(("world/footprints", rr.LineStrips3D(outlines, colors=colors,
+                                                                   radii=rr.Radius.ui_points(1.5))))
+            ctx.static.append(("world/support_plan", rr.LineStrips3D(hulls, colors=SUPPORT,
+                                                                     radii=rr.Radius.ui_points(1.0))))
 
 
 # -- blueprints ------------------------------------------------------------------------------------
@@ -260,21 +287,33 @@ def top_view() -> rrb.Spatial2DView:
     return rrb.Spatial2DView(name="Top view (x right, y down)", origin="/top", time_ranges=trail)
 
 
-def walking_blueprint(platform: Platform, names: Sequence[str]) -> rrb.Blueprint:
-    """Tabs: Balance (top view, ZMP and CoM), Swing feet, Left leg, Right leg, Timing."""
+def robot_view() -> rrb.Spatial3DView:
+    """The 3D view of ``world/``: the robot, CoM, ZMP, force arrows, support polygons (``conductor/robot_view.py``)."""
+    return rrb.Spatial3DView(name="Robot (3D)", origin="/world")
+
+
+def walking_blueprint(platform: Platform, names: Sequence[str], robot: bool = True) -> rrb.Blueprint:
+    """Tabs: Robot (3D view beside ZMP and CoM; first, so the viewer opens on it, when ``robot``),
+    Balance (top view, ZMP and CoM), Swing feet, Left leg, Right leg, Timing."""
+    grid = _container(rrb.Grid, *zmp_com_views(names), grid_columns=2)
+    robot_tab = _container(rrb.Horizontal, robot_view(), grid, column_shares=[2, 1] if grid else None,
+                           name="Robot") if robot else None
     balance = _container(rrb.Horizontal, top_view(), _container(rrb.Grid, *zmp_com_views(names), grid_columns=2),
                          name="Balance")
     feet = series_view("Swing-foot height [m]", ["plan.lfoot.z", "est.lfoot.z", "plan.rfoot.z", "est.rfoot.z"],
                        names)
-    tabs = _container(rrb.Tabs, balance, _container(rrb.Vertical, feet, name="Swing feet"),
+    tabs = _container(rrb.Tabs, robot_tab, balance, _container(rrb.Vertical, feet, name="Swing feet"),
                       leg_views(platform, "L", names), leg_views(platform, "R", names), timing_views(names),
                       name=f"{platform.name} walking")
     return rrb.Blueprint(tabs, *SIDE_PANELS)
 
 
-def standing_blueprint(platform: Platform, names: Sequence[str]) -> rrb.Blueprint:
-    """ZMP and CoM (x and y) over the loop timing."""
+def standing_blueprint(platform: Platform, names: Sequence[str], robot: bool = True) -> rrb.Blueprint:
+    """ZMP and CoM (x and y) over the loop timing; with ``robot``, the 3D view on their left."""
     zmp_x, zmp_y, com_x, com_y = zmp_com_views(names)
     rows = _container(rrb.Vertical, _container(rrb.Horizontal, zmp_x, zmp_y), _container(rrb.Horizontal, com_x, com_y),
                       timing_views(names), name=f"{platform.name} standing")
+    if robot:
+        rows = _container(rrb.Horizontal, robot_view(), rows, column_shares=[1, 1] if rows else None,
+                          name=f"{platform.name} standing")
     return rrb.Blueprint(*([rows] if rows else []), *SIDE_PANELS)

@@ -27,6 +27,7 @@ from conductor.errors import ConductorError, ConfigError, DriverError, FallDetec
 from conductor.loop import run_loop, stage_names
 from conductor.platform import Platform
 from conductor.recording import Recorder
+from conductor.robot_view import attach_robot_view
 from conductor.safety import Safety
 from conductor.script import ScriptContext, load_script
 from conductor.state import Schema, State
@@ -113,6 +114,8 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
     recorder = Recorder(schema, out_dir, config.record, period, application=f"conductor_{platform.name}")
     for entity, (x, y) in ctx.points2d.items():
         recorder.add_points2d(entity, x, y)
+    if recorder.rec is not None and config.record.robot:
+        attach_robot_view(recorder, platform, schema)
     for entity, archetype in ctx.static:
         recorder.log_static(entity, archetype)
     if recorder.rec is not None and hasattr(script, "blueprint"):

@@ -32,7 +32,7 @@ def build(ctx):
 
 def blueprint(ctx):
     """ZMP, CoM and loop-timing views (docs/dashboards.md)."""
-    return standing_blueprint(ctx.platform, recorded_names(ctx))
+    return standing_blueprint(ctx.platform, recorded_names(ctx), robot=ctx.config.record.robot)
 
 
 def summarize(log, ctx):

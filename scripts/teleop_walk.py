@@ -94,7 +94,7 @@ def build(ctx):
 
 def blueprint(ctx):
     """The walking dashboard (docs/dashboards.md)."""
-    return walking_blueprint(ctx.platform, recorded_names(ctx))
+    return walking_blueprint(ctx.platform, recorded_names(ctx), robot=ctx.config.record.robot)
 
 
 def summarize(log, ctx):
