@@ -252,6 +252,8 @@ class RobotView:
                        pm.getFrameId(foot.link)) for foot in platform.feet if f"ft.{foot.ft_sensor}.fz" in schema]
         self._points = [(entity, [schema.index(v) if v else None for v in names], color)
                         for entity, names, color in POINTS if all(v is None or v in schema for v in names)]
+        self.error: str | None = None
+        """The error that stopped the 3D view, if any."""
         self.block_seconds: list[float] = []
         """CPU time of the writer thread on each logged block [s] (FK, hulls and rerun encoding):
         its own cost, whatever else the machine runs."""
@@ -308,13 +310,25 @@ class RobotView:
         return ok, self.kinematics.poses(q[ok], position[ok], quat[ok])
 
     def __call__(self, rows: np.ndarray, index: Sequence[rr.TimeColumn], recording: rr.RecordingStream) -> None:
-        """Log one flushed block (the recorder's column-logger hook)."""
+        """Log one flushed block (the recorder's column-logger hook).
+
+        The 3D view is derived from the recorded rows, so a failure here must not cost the
+        run its log: the first error is kept in :attr:`error`, warned about, and later
+        blocks are skipped.
+        """
+        if self.error is not None:
+            return
         start = time.thread_time()
-        ok, poses = self.poses(rows)
-        if ok.any():
-            times = [rr.TimeColumn("sim_time", duration=rows[ok, self._time])]
-            self._log_links(poses, times, recording)
-            self._log_contacts(rows[ok], poses, recording)
+        try:
+            ok, poses = self.poses(rows)
+            if ok.any():
+                times = [rr.TimeColumn("sim_time", duration=rows[ok, self._time])]
+                self._log_links(poses, times, recording)
+                self._log_contacts(rows[ok], poses, recording)
+        except Exception as exc:  # reported below; the rest of the recording goes on
+            self.error = f"{type(exc).__name__}: {exc}"
+            warnings.warn(f"record.robot: the 3D robot stops at t = {rows[0, self._time]:.3f} s: {self.error}",
+                          RuntimeWarning, stacklevel=2)
         self.block_seconds.append(time.thread_time() - start)
 
     def _log_links(self, poses: np.ndarray, times: list[rr.TimeColumn], recording: rr.RecordingStream) -> None:

@@ -379,3 +379,16 @@ def test_block_kinematics_is_pinocchio_forward_kinematics(name):
             rot, pos = model.frame_pose(model.model.frames[f].name, q[k], position[k], quat[k])
             np.testing.assert_allclose(poses[k, j, :3, 3], pos, atol=1e-12)
             np.testing.assert_allclose(poses[k, j, :3, :3], rot, atol=1e-12)
+
+
+def test_a_failing_robot_view_keeps_the_recording(tmp_path, monkeypatch):
+    def broken(self, rows):
+        raise FloatingPointError("injected")
+
+    monkeypatch.setattr(RobotView, "poses", broken)
+    with pytest.warns(RuntimeWarning, match=r"3D robot stops at t = 0\.000 s: FloatingPointError: injected"):
+        result = run(load_config(CONFIG, OVERRIDES), STAND, tmp_path / "out")
+    assert result.ok, result.message
+    rec = read_recording(tmp_path / "out" / "run.rrd")
+    assert len(rec.rows("/state/zmp/x")) == TICKS and "/world/robot/pelvis" not in rec.temporal
+    assert len(pd.read_parquet(tmp_path / "out" / "log")) == TICKS
