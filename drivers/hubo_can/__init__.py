@@ -1,23 +1,23 @@
-"""The full-size tier: Hubo2+ and DRC-Hubo motor-controller boards on CAN.
+"""The full-size tier: Hubo2+ and DRC-Hubo motor-controller boards on CAN, and a wire-level emulator of them.
 
 Wire code for the Hubo CAN protocol that hubo-ach used on the robots
 (``hubo-can-protocol.md``), layered as:
 
-- :mod:`.frame`, :mod:`.codec`, :mod:`.status`, :mod:`.sensors`,
-  :mod:`.commands`: pure encoders/decoders of every message; ``hubo.dbc``
-  describes the same layouts for CAN tools (:mod:`.dbc` generates it);
-- :mod:`.decoder`: classify a received frame by id for one robot's boards;
-- :mod:`.busload`: bit time of each frame (exact or worst-case stuffing) and
-  per-bus load meters;
-- :mod:`.transport`: python-can buses (virtual, SocketCAN, loopback remote hub);
-- :mod:`.emulator` with :mod:`.emu_boards`, :mod:`.emu_backend`, :mod:`.faults`
-  and :mod:`.emulator_cli`: emulated boards behind a bus, backed by a
-  first-order joint model or a physics world;
-- :mod:`.driver`: the ``hubo_can`` driver, with :mod:`.bus_io` (send, collect,
-  meter), :mod:`.poll` (one request/reply exchange and its fault checks),
-  :mod:`.bringup` (initialize → home → controller on), :mod:`.state_map`
-  (state variables ↔ payloads) and :mod:`.tables` (which board table).
+- shared with the emulator (codecs and tables): :mod:`.frame`, :mod:`.codec`,
+  :mod:`.status`, :mod:`.sensors`, :mod:`.commands` (pure encoders/decoders of
+  every message; ``hubo.dbc`` describes the same layouts for CAN tools,
+  :mod:`.dbc` generates it), :mod:`.busload` (bit time of each frame, per-bus
+  load meters), :mod:`.transport` (python-can buses: virtual, SocketCAN,
+  loopback remote) and :mod:`.tables` (which board table);
+- the driver: :mod:`.link` (the :class:`~.link.FrameLink` seam and its
+  python-can implementation), :mod:`.decoder` (classify a received frame by
+  id), :mod:`.bus_io` (send, collect, meter), :mod:`.poll` (one request/reply
+  exchange and its fault checks), :mod:`.bringup` (initialize → home →
+  controller on), :mod:`.state_map` (state variables ↔ payloads) and
+  :mod:`.driver` (the ``hubo_can`` driver);
+- :mod:`.emulator`: the emulated boards (``conductor emulate hubo-can``), which
+  import only the shared modules.
 
 Board tables (board number, channel, bus, gearing) live with the platforms in
-``conductor_platforms.hubo_can_boards``.
+``conductor_platforms.hubo_can_boards``. See ``README.md`` in this folder.
 """

@@ -1,4 +1,4 @@
-"""python-can buses for the Hubo driver and emulator, and the loopback hub between processes.
+"""python-can buses for the Hubo driver and emulator (the emulator's loopback hub is in ``emulator.server``).
 
 Three routes (see ``environment-notes.md``):
 
@@ -8,14 +8,14 @@ Three routes (see ``environment-notes.md``):
 - ``socketcan``: Linux SocketCAN (``can0``/``can1`` or ``vcan0``/``vcan1``);
   needs a kernel with AF_CAN (:func:`socketcan_available` says why not).
 - ``remote``: python-can-remote over a websocket on 127.0.0.1. The emulator
-  process runs a :class:`RemoteHub` that serves each of its virtual buses on a
-  loopback port; the driver opens ``ws://127.0.0.1:PORT/`` per bus.
+  process runs a ``RemoteHub`` (:mod:`conductor_drivers.hubo_can.emulator.server`)
+  that serves each of its virtual buses on a loopback port; the driver opens
+  ``ws://127.0.0.1:PORT/`` per bus.
 """
 
 from __future__ import annotations
 
 import socket
-import threading
 from collections.abc import Sequence
 from typing import Literal
 from urllib.parse import urlparse
@@ -77,55 +77,3 @@ def socketcan_available(channel: str = "vcan0") -> tuple[bool, str]:
         except OSError as exc:
             return False, f"no CAN interface {channel!r} (e.g. `ip link add dev {channel} type vcan`): {exc}"
     return True, f"SocketCAN interface {channel} is up"
-
-
-class RemoteHub:
-    """Serves virtual channels to other processes with python-can-remote, on 127.0.0.1 only.
-
-    Args:
-        channels: virtual channel names, one server each.
-        ports: TCP port per channel; 0 picks a free port.
-    """
-
-    HOST = "127.0.0.1"
-
-    def __init__(self, channels: Sequence[str], ports: Sequence[int] | None = None):
-        from can_remote.server import RemoteServer
-
-        ports = list(ports) if ports is not None else [0] * len(channels)
-        if len(ports) != len(channels):
-            raise ValueError(f"{len(channels)} channels but {len(ports)} ports")
-        self.channels = list(channels)
-        self._servers = []
-        try:
-            for channel, port in zip(channels, ports):
-                self._servers.append(RemoteServer(self.HOST, port, channel=channel, interface="virtual"))
-        except BaseException:
-            self.close()
-            raise
-        self._threads: list[threading.Thread] = []
-
-    @property
-    def urls(self) -> list[str]:
-        """``ws://127.0.0.1:PORT/`` of each channel, for :func:`open_bus` with ``remote``."""
-        return [f"ws://{self.HOST}:{server.server_port}/" for server in self._servers]
-
-    def start(self) -> RemoteHub:
-        """Serve in background threads."""
-        for server in self._servers:
-            thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.1},
-                                      name="hubo-can-remote-hub", daemon=True)
-            thread.start()
-            self._threads.append(thread)
-        return self
-
-    def close(self) -> None:
-        """Stop serving and release the ports."""
-        for server in self._servers:
-            if self._threads:
-                server.shutdown()
-            server.server_close()
-        for thread in self._threads:
-            thread.join(timeout=2.0)
-        self._threads.clear()
-        self._servers.clear()

@@ -7,7 +7,10 @@ Text form ``KIND:TARGET[:ARG]``:
 - ``encoder_jump:JMC3:0:100000``: channel 0 reads 100000 counts off from now on.
 - ``status:JMC3:0:jam``: channel 0 reports the JAM error flag (any
   :data:`~conductor_drivers.hubo_can.status.ERROR_FLAGS` name, e.g. ``big_error``).
-- ``bus_off:0``: bus 0 goes bus-off: one error frame, then no traffic.
+- ``bus_off:0``: bus 0 goes bus-off: one error frame (:func:`bus_off_message`), then no traffic.
+
+A fault can be scheduled for a cycle: ``SPEC@CYCLE`` on the command line,
+:meth:`~.boards.Boards.schedule` in code.
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import can
+
+from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF
 from conductor_drivers.hubo_can.status import ERROR_FLAGS
 
 FaultKind = Literal["silent", "garble", "encoder_jump", "status", "bus_off"]
@@ -72,3 +78,19 @@ def parse_fault(text: str) -> Fault:
         raise ValueError(f"fault {text!r}: {exc}") from None
     raise ValueError(f"fault {text!r}: expected silent:BOARD, garble:BOARD, encoder_jump:BOARD:CH:COUNTS, "
                      "status:BOARD:CH:FLAG or bus_off:BUS")
+
+
+def bus_off_message() -> can.Message:
+    """The SocketCAN error frame a controller reports when its bus went bus-off."""
+    return can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, is_extended_id=False, dlc=8,
+                       data=bytes(8))
+
+
+def parse_scheduled(spec: str) -> tuple[int, Fault]:
+    """``SPEC[@CYCLE]`` → (cycle, fault); cycle 0 when not given."""
+    text, _, cycle = spec.partition("@")
+    try:
+        at = int(cycle) if cycle else 0
+    except ValueError:
+        raise ValueError(f"fault {spec!r}: cycle {cycle!r} is not an integer") from None
+    return at, parse_fault(text)

@@ -17,7 +17,8 @@ import signal
 import sys
 import threading
 
-from .emulator import DynamixelEmulator, EmulatorConfig
+from .chain import EmulatorConfig
+from .server import DynamixelEmulator
 
 
 def parse_ids(text: str) -> tuple[int, ...]:

@@ -3,7 +3,7 @@
 :meth:`ServoChain.handle` takes one decoded instruction and returns the status
 frames the devices send back, in wire order, with fault injection applied.
 It is pure bus logic — no pty, no clock beyond the ``now`` it is given — so
-the emulator thread and unit tests share it. Devices answer per the status
+the pty server (:mod:`.server`) and the in-memory link (:mod:`.link`) share it. Devices answer per the status
 return level (PING always, reads from level 1, everything at level 2) and
 never to broadcast writes; a device whose baud register does not match the
 line, or that fault injection removed, neither acts nor answers.
@@ -12,13 +12,60 @@ line, or that fault injection removed, neither acts nor answers.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from .backends import ServoBackend
-from .emulated_device import EmulatedDevice, EmulatedSensorNode, EmulatedServo, Outcome
+from ..models import servo_model
+from ..packets import BROADCAST_ID, Instruction, Packet
+from ..protocol import codec_for
+from ..sensor_node import NODE_TABLES
+from ..timing import BITS_PER_BYTE
+from .backend import ServoJoints
+from .device import EmulatedDevice, EmulatedServo, Outcome
 from .faults import FaultInjector, ReplyFate
-from .packets import BROADCAST_ID, Instruction, Packet
-from .protocol import codec_for
+from .sensors import EmulatedSensorNode
+
+#: Servo model used when none is given, per protocol.
+DEFAULT_MODEL = {1: "RX-28", 2: "XM430-W350"}
+
+
+@dataclass
+class EmulatorConfig:
+    """What to emulate.
+
+    Attributes:
+        protocol: 1 or 2.
+        ids: servo ids on the chain.
+        model: servo model name (default RX-28 for protocol 1, XM430-W350 for 2).
+        baud: line rate [bit/s]; every device is set to it.
+        return_delay_us: initial Return Delay Time of every device [µs].
+        sensor_nodes: sensor node id → kind (``"ft"`` or ``"imu"``).
+        model_wire_time: False to answer as fast as possible (lockstep runs).
+        spin_us: the last part of every modeled wait that is busy-waited rather
+            than slept (a sleep wakes tens of µs late) [µs].
+    """
+
+    protocol: int = 1
+    ids: tuple[int, ...] = tuple(range(1, 23))
+    model: str | None = None
+    baud: float = 1_000_000
+    return_delay_us: float = 0.0
+    sensor_nodes: dict[int, str] = field(default_factory=dict)
+    model_wire_time: bool = True
+    spin_us: float = 50.0
+
+    def devices(self) -> list[EmulatedDevice]:
+        """Fresh emulated devices for this configuration."""
+        table = servo_model(self.model or DEFAULT_MODEL[self.protocol])
+        delay = self.return_delay_us * 1e-6
+        out: list[EmulatedDevice] = [EmulatedServo(table, i, self.protocol, self.baud, delay) for i in self.ids]
+        for node_id, kind in self.sensor_nodes.items():
+            if kind not in NODE_TABLES:
+                raise ValueError(f"sensor node {node_id}: kind {kind!r} is not one of {sorted(NODE_TABLES)}")
+            out.append(EmulatedSensorNode(NODE_TABLES[kind], kind, node_id, self.protocol, self.baud, delay))
+        ids = [d.id for d in out]
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"emulator: duplicate device ids in {sorted(ids)}")
+        return out
 
 
 @dataclass(frozen=True)
@@ -45,7 +92,7 @@ class ServoChain:
     """
 
     def __init__(
-        self, devices: Sequence[EmulatedDevice], protocol: int, baud: float, backend: ServoBackend,
+        self, devices: Sequence[EmulatedDevice], protocol: int, baud: float, backend: ServoJoints,
         faults: FaultInjector,
     ):
         self.devices = list(devices)
@@ -54,7 +101,40 @@ class ServoChain:
         self.baud = baud
         self.backend = backend
         self.faults = faults
+        #: Wire time of one byte [s].
+        self.byte_time = BITS_PER_BYTE / baud
         self._reindex()
+
+    @classmethod
+    def from_config(cls, config: EmulatorConfig, backend: ServoJoints | None = None,
+                    faults: FaultInjector | None = None, now: float = 0.0) -> ServoChain:
+        """The chain ``config`` describes, powered on at ``now`` [s].
+
+        The default backend is first-order servos held in the air
+        (:meth:`~.backend.ServoJoints.held_in_the_air`); the default faults none.
+        """
+        devices = config.devices()
+        if backend is None:
+            servos = [d for d in devices if isinstance(d, EmulatedServo)]
+            backend = ServoJoints.held_in_the_air([d.id for d in servos], [d.state.position for d in servos])
+        chain = cls(devices, config.protocol, config.baud, backend, faults or FaultInjector())
+        chain.power_on(now)
+        return chain
+
+    def instruction_time(self, packet: Packet) -> float:
+        """Wire time of instruction ``packet`` [s]."""
+        return (self.codec.instruction_overhead + len(packet.params)) * self.byte_time
+
+    def reply_schedule(self, replies: Iterable[Reply], start: float) -> Iterator[tuple[float, bytes]]:
+        """Each reply's frame and when its last byte is on the wire, the instruction having ended at ``start``.
+
+        Replies go back to back, each after its device's return delay. ``replies``
+        is consumed lazily, so a group read's replies are made as they are sent.
+        """
+        t = start
+        for reply in replies:
+            t += reply.device.return_delay + len(reply.frame) * self.byte_time
+            yield t, reply.frame
 
     def power_on(self, now: float) -> None:
         """Servos wake with their goal at the measured position, as real ones do."""

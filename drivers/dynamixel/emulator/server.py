@@ -20,60 +20,14 @@ import termios
 import threading
 import time
 import tty
-from dataclasses import dataclass, field
 
-from .backends import FirstOrderBackend, ServoBackend
-from .chain import ServoChain
-from .emulated_device import EmulatedDevice, EmulatedSensorNode, EmulatedServo
+from ..timing import fine_timer_slack
+from .backend import ServoJoints
+from .chain import EmulatorConfig, ServoChain
+from .device import EmulatedDevice
 from .faults import FaultInjector
-from .models import servo_model
-from .sensor_node import NODE_TABLES
-from .timing import BITS_PER_BYTE, fine_timer_slack
 
 log = logging.getLogger(__name__)
-
-#: Servo model used when none is given, per protocol.
-DEFAULT_MODEL = {1: "RX-28", 2: "XM430-W350"}
-
-
-@dataclass
-class EmulatorConfig:
-    """What to emulate.
-
-    Attributes:
-        protocol: 1 or 2.
-        ids: servo ids on the chain.
-        model: servo model name (default RX-28 for protocol 1, XM430-W350 for 2).
-        baud: line rate [bit/s]; every device is set to it.
-        return_delay_us: initial Return Delay Time of every device [µs].
-        sensor_nodes: sensor node id → kind (``"ft"`` or ``"imu"``).
-        model_wire_time: False to answer as fast as possible (lockstep runs).
-        spin_us: the last part of every modeled wait that is busy-waited rather
-            than slept (a sleep wakes tens of µs late) [µs].
-    """
-
-    protocol: int = 1
-    ids: tuple[int, ...] = tuple(range(1, 23))
-    model: str | None = None
-    baud: float = 1_000_000
-    return_delay_us: float = 0.0
-    sensor_nodes: dict[int, str] = field(default_factory=dict)
-    model_wire_time: bool = True
-    spin_us: float = 50.0
-
-    def devices(self) -> list[EmulatedDevice]:
-        """Fresh emulated devices for this configuration."""
-        table = servo_model(self.model or DEFAULT_MODEL[self.protocol])
-        delay = self.return_delay_us * 1e-6
-        out: list[EmulatedDevice] = [EmulatedServo(table, i, self.protocol, self.baud, delay) for i in self.ids]
-        for node_id, kind in self.sensor_nodes.items():
-            if kind not in NODE_TABLES:
-                raise ValueError(f"sensor node {node_id}: kind {kind!r} is not one of {sorted(NODE_TABLES)}")
-            out.append(EmulatedSensorNode(NODE_TABLES[kind], kind, node_id, self.protocol, self.baud, delay))
-        ids = [d.id for d in out]
-        if len(set(ids)) != len(ids):
-            raise ValueError(f"emulator: duplicate device ids in {sorted(ids)}")
-        return out
 
 
 class DynamixelEmulator:
@@ -81,23 +35,21 @@ class DynamixelEmulator:
 
     Args:
         config: what to emulate.
-        backend: physics of the servos and sensor nodes (default: first-order lag).
+        backend: physics of the servos and sensor nodes (default: first-order
+            servos held in the air, :meth:`ServoJoints.held_in_the_air`).
         faults: fault plans (default: none; reachable as :attr:`faults`).
     """
 
-    def __init__(
-        self, config: EmulatorConfig, backend: ServoBackend | None = None, faults: FaultInjector | None = None
-    ):
+    def __init__(self, config: EmulatorConfig, backend: ServoJoints | None = None,
+                 faults: FaultInjector | None = None):
         self.config = config
-        self.faults = faults or FaultInjector()
-        self.backend = backend or FirstOrderBackend()
-        self.chain = ServoChain(config.devices(), config.protocol, config.baud, self.backend, self.faults)
-        self.chain.power_on(time.perf_counter())
+        self.chain = ServoChain.from_config(config, backend, faults, now=time.perf_counter())
+        self.backend = self.chain.backend
+        self.faults = self.chain.faults
         #: Exceptions raised while serving a packet (a bug if not empty).
         self.failures: list[BaseException] = []
         #: Instruction packets served.
         self.packets = 0
-        self._byte_time = BITS_PER_BYTE / config.baud
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
@@ -152,7 +104,6 @@ class DynamixelEmulator:
     def _serve(self) -> None:
         fine_timer_slack()
         parser = self.chain.codec.parser(status=False)
-        overhead = self.chain.codec.instruction_overhead
         bus_free = first_byte = 0.0
         while True:
             data = self._receive()
@@ -162,7 +113,7 @@ class DynamixelEmulator:
             if not parser.pending:
                 first_byte = now
             for packet in parser.feed(data):
-                end = max(first_byte, bus_free) + (overhead + len(packet.params)) * self._byte_time
+                end = max(first_byte, bus_free) + self.chain.instruction_time(packet)
                 try:
                     bus_free = self._answer(packet, end)
                 except Exception as exc:  # keep serving; tests check `failures`
@@ -176,14 +127,12 @@ class DynamixelEmulator:
 
     def _answer(self, packet, instruction_end: float) -> float:
         """Execute ``packet`` and send its replies on modeled time; returns when the bus is free."""
-        replies = self.chain.handle(packet, time.perf_counter())
         t = instruction_end
         spin = self.config.spin_us * 1e-6
-        for reply in replies:
-            t += reply.device.return_delay + len(reply.frame) * self._byte_time
+        for t, frame in self.chain.reply_schedule(self.chain.handle(packet, time.perf_counter()), instruction_end):
             if self.config.model_wire_time:
                 wait_until(t, spin)
-            self._send(reply.frame)
+            self._send(frame)
         return t
 
     def _send(self, frame: bytes) -> None:

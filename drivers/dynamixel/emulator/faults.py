@@ -32,6 +32,7 @@ class _Plan:
     silent_after: int | None = None
     missing: bool = False
     alarms: frozenset[str] = frozenset()
+    alarms_after: tuple[int, frozenset[str]] | None = None  # instructions to go, then these alarms
 
 
 _ALARMS = frozenset({"overload", "overheating", "input_voltage"})
@@ -80,13 +81,21 @@ class FaultInjector:
         with self._lock:
             self._plan(device_id).silent_after = packets
 
-    def set_alarms(self, device_id: int, *alarms: str) -> None:
-        """Raise hardware alarms (``"overload"``, ``"overheating"``, ``"input_voltage"``); none clears them."""
+    def set_alarms(self, device_id: int, *alarms: str, after: int = 0) -> None:
+        """Raise hardware alarms (``"overload"``, ``"overheating"``, ``"input_voltage"``); none clears them.
+
+        ``after``: the device handles that many more instructions addressed to it first (a fault mid-run
+        at a point that does not depend on wall time).
+        """
         unknown = set(alarms) - _ALARMS
         if unknown:
             raise ValueError(f"servo {device_id}: unknown alarm(s) {sorted(unknown)}; known: {sorted(_ALARMS)}")
         with self._lock:
-            self._plan(device_id).alarms = frozenset(alarms)
+            plan = self._plan(device_id)
+            if after > 0:
+                plan.alarms_after = (after, frozenset(alarms))
+            else:
+                plan.alarms, plan.alarms_after = frozenset(alarms), None
 
     def clear(self) -> None:
         """Remove every fault."""
@@ -111,10 +120,18 @@ class FaultInjector:
             return True
 
     def alarms(self, device_id: int) -> frozenset[str]:
-        """Alarms in force on the device."""
+        """Alarms in force on the device (asked once per instruction it handles)."""
         with self._lock:
             plan = self._plans.get(device_id)
-            return plan.alarms if plan else frozenset()
+            if plan is None:
+                return frozenset()
+            if plan.alarms_after is not None:
+                left, alarms = plan.alarms_after
+                if left <= 0:
+                    plan.alarms, plan.alarms_after = alarms, None
+                else:
+                    plan.alarms_after = (left - 1, alarms)
+            return plan.alarms
 
     def fate(self, device_id: int) -> ReplyFate:
         """What happens to the device's next reply."""

@@ -1,9 +1,9 @@
 """One emulated device: control-table memory with the semantics of a real one.
 
-A device validates reads and writes against its :class:`~.control_table.ControlTable`
+A device validates reads and writes against its :class:`~..control_table.ControlTable`
 (access, range, EEPROM lock, angle limits), keeps a staged REG_WRITE, and
 composes the status error byte of its protocol. :class:`EmulatedServo` maps
-goal/torque/speed registers to a :class:`~.backends.ServoState` and present
+goal/torque/speed registers to a :class:`~.backend.ServoState` and present
 registers back from it; alarms (overload, overheating, input voltage) set the
 error bits, latch the X-series Hardware Error Status and, when the Shutdown
 register says so, drop the torque. :class:`EmulatedSensorNode` serves a data
@@ -14,13 +14,10 @@ from __future__ import annotations
 
 import enum
 
-import numpy as np
-
-from .backends import ServoState
-from .control_table import ControlTable
-from .models import RETURN_DELAY_UNIT
-from .sensor_node import DATA_ADDRESS, NodeData
-from .status_error import P2_ALERT, HardwareError, P1Error, P2Error
+from ..control_table import ControlTable
+from ..models import RETURN_DELAY_UNIT
+from ..status_error import P2_ALERT, HardwareError, P1Error, P2Error
+from .backend import ServoState
 
 
 class Outcome(enum.Enum):
@@ -292,23 +289,3 @@ class EmulatedServo(EmulatedDevice):
         effort = table[table.effort_register]
         self.set_raw(effort.name, effort.from_si(state.torque / table.torque_per_effort))
         self.set_raw("moving", int(abs(state.velocity) > 0.01))
-
-
-class EmulatedSensorNode(EmulatedDevice):
-    """A sensor node whose data block the backend fills (see :mod:`.sensor_node`).
-
-    Args:
-        kind: ``"ft"`` or ``"imu"``.
-    """
-
-    def __init__(self, table: ControlTable, kind: str, device_id: int, protocol: int, baud: float, return_delay: float):
-        super().__init__(table, device_id, protocol, baud, return_delay)
-        self.kind = kind
-        self.codec = NodeData(table)
-        #: Latest SI reading, set by the emulator before reads.
-        self.values = np.zeros(len(self.codec.fields))
-
-    def refresh(self, address: int, size: int) -> None:
-        """Encode :attr:`values` into the data block."""
-        if address + size > DATA_ADDRESS:
-            self.memory[DATA_ADDRESS : DATA_ADDRESS + self.codec.size] = self.codec.encode(self.values)

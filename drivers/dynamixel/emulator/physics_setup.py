@@ -2,39 +2,40 @@
 
 The chain is the platform's servo table (ids, model, sensor nodes, optionally
 one robot's calibration) and the physics is the MuJoCo or PyBullet world of
-the virtual tier, so the mini tier's driver moves the same simulated robot.
+the virtual tier (:func:`~conductor_drivers.emulation.physics.physics_world`),
+so the mini tier's driver moves the same simulated robot.
 """
 
 from __future__ import annotations
 
 from conductor.runtime import load_platform
+from conductor_drivers.emulation.physics import physics_world
 from conductor_platforms.dynamixel_tables import hardware_of
 
-from .calibration import load_calibration
-from .emulator import DynamixelEmulator, EmulatorConfig
-from .joint_map import JointMap
-from .physics_backend import PhysicsBackend
+from ..calibration import load_calibration
+from ..joint_map import JointMap
+from .backend import ServoJoints, ServoMap
+from .chain import EmulatorConfig
+from .server import DynamixelEmulator
 
 
-def make_world(physics: str, platform, physics_rate: float, world=None):
-    """A ``"mujoco"`` or ``"pybullet"`` world of ``platform`` (flat ground unless ``world`` says otherwise)."""
-    if physics == "mujoco":
-        from conductor_drivers.sim.mujoco_world import MujocoWorld
+def physics_emulator(physics: str, platform_name: str, **kwargs) -> DynamixelEmulator:
+    """An emulator on a pty (not started) whose servos and sensor nodes are a simulated ``platform_name``.
 
-        return MujocoWorld(platform, world, physics_rate)
-    if physics == "pybullet":
-        from conductor_drivers.sim.pybullet_world import PybulletWorld
-
-        return PybulletWorld(platform, world, physics_rate)
-    raise ValueError(f"physics must be 'mujoco' or 'pybullet', got {physics!r}")
+    Arguments: those of :func:`robot_chain`.
+    """
+    return DynamixelEmulator(*robot_chain(physics, platform_name, **kwargs))
 
 
-def physics_emulator(
+def robot_chain(
     physics: str, platform_name: str, variant: str | None = None, calibration: str | None = None,
     lockstep: bool = True, rate: float | None = None, physics_rate: float = 1000.0, baud: float = 1_000_000,
     return_delay_us: float = 0.0, model_wire_time: bool = True, protocol: int | None = None, world=None,
-) -> DynamixelEmulator:
-    """An emulator (not started) whose servos and sensor nodes are a simulated ``platform_name``.
+) -> tuple[EmulatorConfig, ServoJoints]:
+    """What to emulate and the physics behind it, for a simulated ``platform_name``.
+
+    Give both to :class:`~.server.DynamixelEmulator` (a pty) or to
+    :meth:`~.chain.ServoChain.from_config` and a :class:`~.link.ChainLink` (in memory).
 
     Args:
         physics: ``"mujoco"`` or ``"pybullet"``.
@@ -56,11 +57,12 @@ def physics_emulator(
     if robot is not None and robot.platform != platform.name:
         raise ValueError(f"{calibration}: calibration is for platform {robot.platform!r}, not {platform.name!r}")
     joints = JointMap(platform, table, robot)
-    sim = make_world(physics, platform, physics_rate, world)
-    backend = PhysicsBackend(sim, joints, 1.0 / (rate or platform.control_rate), lockstep)
+    sim = physics_world(physics, platform, world, physics_rate)
+    backend = ServoJoints(sim, ServoMap.of_robot(joints), "lockstep" if lockstep else "realtime",
+                          period=1.0 / (rate or platform.control_rate))
     config = EmulatorConfig(
         protocol=protocol or table.protocol, ids=tuple(int(i) for i in joints.ids), model=joints.model.model,
         baud=baud, return_delay_us=return_delay_us, sensor_nodes={n.id: n.kind for n in table.sensor_nodes},
         model_wire_time=model_wire_time,
     )
-    return DynamixelEmulator(config, backend)
+    return config, backend

@@ -1,9 +1,9 @@
-"""Emulated Hubo boards: JMC/EJMC motor controllers, F/T and IMU boards, the power board.
+"""Emulated Hubo boards: the JMC/EJMC motor controllers and the power board.
 
 Each board turns one request or command into its reply frames, in the
 protocol of :mod:`~conductor_drivers.hubo_can.codec`. The joints themselves
-live in a :class:`Joints` shared by the boards (targets, enables and the
-backend that moves them).
+live in a :class:`~.backend.Joints` shared by the boards (targets, enables and
+the backend that moves them); the F/T and IMU boards are in :mod:`.sensors`.
 
 Modelled: bring-up (initialize clears flags and stops the controller; homing
 runs ``home_duration`` wall seconds, then reports HME = 6 without moving the
@@ -18,18 +18,16 @@ open-loop PWM.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from conductor.rotations import rpy_from_quat
 from conductor_drivers.hubo_can import codec, commands, sensors, status
-from conductor_drivers.hubo_can.commands import Cmd, Command, SensorRequest
-from conductor_drivers.hubo_can.emu_backend import JointBackend
+from conductor_drivers.hubo_can.commands import Cmd, Command
+from conductor_drivers.hubo_can.emulator.backend import Joints
 from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.status import ERROR_FLAGS, HOME_OK, MotorStatus
-from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT, JointChannel, MotorBoard, SensorBoard
+from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT, JointChannel, MotorBoard
 
 
 @dataclass
@@ -45,27 +43,6 @@ class BoardConfig:
     home_duration: float = 0.05
     torque_constant: float = MOTOR_TORQUE_CONSTANT
     supply_voltage: float = 48.0
-
-
-class Joints:
-    """Joint targets and enables of the whole robot, applied to a backend."""
-
-    def __init__(self, backend: JointBackend, n: int):
-        self.backend = backend
-        self.targets = np.array(backend.joint_state()[0], dtype=float)
-        self.enabled = np.zeros(n, dtype=bool)
-        backend.set_targets(self.targets)
-        backend.set_torque_enabled(self.enabled)
-
-    def set_target(self, index: int, rad: float) -> None:
-        """Position target of joint ``index`` [rad]."""
-        self.targets[index] = rad
-        self.backend.set_targets(self.targets)
-
-    def set_enabled(self, index: int, on: bool) -> None:
-        """Torque enable of joint ``index``."""
-        self.enabled[index] = on
-        self.backend.set_torque_enabled(self.enabled)
 
 
 class EmulatedMotorBoard:
@@ -217,49 +194,6 @@ class EmulatedMotorBoard:
     def info(self) -> Frame:
         """The board-info reply."""
         return codec.info_frame(self.board.bno, codec.BoardInfo(self.board.channels, self.can_rate_ms))
-
-
-class EmulatedSensorBoard:
-    """An F/T or IMU board reading the backend's sensor of the same name."""
-
-    def __init__(self, spec: SensorBoard, backend: JointBackend):
-        self.spec = spec
-        self.backend = backend
-        self.null: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self.unsupported = 0
-
-    def info(self) -> Frame:
-        """The board-info reply."""
-        return codec.info_frame(self.spec.bno, codec.BoardInfo(0, 0))
-
-    def command(self, cmd: Command) -> list[Frame]:
-        """A board command (id 0x01) addressed to this board."""
-        if cmd.code in (Cmd.INITIALIZE, Cmd.BOARD_INFO):
-            return [self.info()]
-        if cmd.code == Cmd.NULL_SENSOR and self.spec.kind == "ft" and cmd.arg(0, commands.NULL_FT) == commands.NULL_FT:
-            self.null = self._ft_raw()
-        else:
-            self.unsupported += 1
-        return []
-
-    def request(self, cmd: Command) -> list[Frame]:
-        """A sensor request (id 0x02) addressed to this board."""
-        s = self.spec
-        if s.kind == "ft" and cmd.code == SensorRequest.FT:
-            mx, my, fz = (v - n for v, n in zip(self._ft_raw(), self.null))
-            return [sensors.ft_frame(s.sbno, sensors.FtReading(mx, my, fz))]
-        if s.kind == "imu" and cmd.code == SensorRequest.IMU:
-            quat, rate, _ = self.backend.imu(s.sensor)
-            roll, pitch, _ = rpy_from_quat(np.asarray(quat, dtype=float))
-            reading = sensors.ImuReading(s.sign_x * math.degrees(roll), s.sign_y * math.degrees(pitch),
-                                         s.sign_x * math.degrees(rate[0]), s.sign_y * math.degrees(rate[1]))
-            return [sensors.imu_frame(s.sbno, reading)]
-        self.unsupported += 1
-        return []
-
-    def _ft_raw(self) -> tuple[float, float, float]:
-        fx, fy, fz, mx, my, mz = self.backend.wrench(self.spec.sensor)
-        return self.spec.sign_x * float(mx), self.spec.sign_y * float(my), float(fz)
 
 
 class EmulatedPowerBoard:

@@ -27,29 +27,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from conductor.errors import ConductorError
-from conductor.platform import Platform
 from conductor.world import World
-from conductor_drivers.hubo_can.emu_backend import FirstOrderBackend, JointBackend
-from conductor_drivers.hubo_can.emu_boards import BoardConfig
-from conductor_drivers.hubo_can.emulator import EmulatorConfig, HuboCanEmulator
-from conductor_drivers.hubo_can.faults import Fault, parse_fault
 from conductor_drivers.hubo_can.tables import board_table
-from conductor_drivers.hubo_can.transport import INTERFACES, RemoteHub, open_buses
+from conductor_drivers.hubo_can.transport import INTERFACES, open_buses
 
-
-def make_backend(platform: Platform, physics: str, world: World, physics_rate: float) -> JointBackend:
-    """The joint backend: ``none`` (first-order model), ``mujoco`` or ``pybullet``."""
-    if physics == "none":
-        return FirstOrderBackend(platform)
-    if physics == "mujoco":
-        from conductor_drivers.sim.mujoco_world import MujocoWorld
-
-        return MujocoWorld(platform, world, physics_rate)
-    if physics == "pybullet":
-        from conductor_drivers.sim.pybullet_world import PybulletWorld
-
-        return PybulletWorld(platform, world, physics_rate)
-    raise ValueError(f"unknown physics backend {physics!r} (none, mujoco, pybullet)")
+from .boards import EmulatorConfig
+from .device import BoardConfig
+from .faults import parse_scheduled
+from .physics_setup import BACKENDS, make_backend
+from .server import HuboCanEmulator, RemoteHub
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -61,7 +47,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--channels", help="two comma-separated channels (socketcan default vcan0,vcan1; "
                                       "virtual/remote: virtual channel names, default unique)")
     p.add_argument("--ports", default="0,0", help="remote: TCP ports of bus 0 and 1 on 127.0.0.1 (0 = free port)")
-    p.add_argument("--physics", choices=("none", "mujoco", "pybullet"), default="none",
+    p.add_argument("--physics", choices=BACKENDS, default="none",
                    help="joint backend: first-order model (none) or a physics world")
     p.add_argument("--physics-rate", type=float, default=1000.0, help="physics steps per second [Hz]")
     p.add_argument("--config", help="run config YAML whose world: section is the terrain")
@@ -73,14 +59,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="stop after this many wall seconds")
     p.add_argument("--stats", help="write bus statistics (JSON) here on exit")
     return p
-
-
-def _schedule(specs: list[str]) -> list[tuple[int, Fault]]:
-    out = []
-    for spec in specs:
-        text, _, cycle = spec.partition("@")
-        out.append((int(cycle) if cycle else 0, parse_fault(text)))
-    return sorted(out, key=lambda item: item[0])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -96,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError("give --platform (hubo2 or drc_hubo) or --config")
         platform = load_platform(platform_name)
         table = board_table(platform)
-        faults = _schedule(args.fault)
+        faults = [parse_scheduled(spec) for spec in args.fault]
         backend = make_backend(platform, args.physics, config.world if config else World(), args.physics_rate)
     except (ConductorError, ValueError, KeyError, OSError) as exc:
         print(f"conductor emulate hubo-can: {exc}", file=sys.stderr)
@@ -124,14 +102,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
     try:
+        for cycle, fault in faults:
+            emulator.schedule(fault, cycle)
         emulator.start()
         where = hub.urls if hub else channels
         print(f"hubo-can emulator ready: platform={platform.name} interface={args.interface} "
               f"bus0={where[0]} bus1={where[1]}", flush=True)
         end = time.monotonic() + args.duration if args.duration is not None else None
         while not stop.wait(0.01):
-            while faults and emulator.cycles >= faults[0][0]:
-                emulator.inject(faults.pop(0)[1])
             if end is not None and time.monotonic() >= end:
                 break
     finally:
@@ -142,7 +120,5 @@ def main(argv: Sequence[str] | None = None) -> int:
             bus.shutdown()
         if hub is not None:
             hub.close()
-        close = getattr(backend, "close", None)
-        if close is not None:
-            close()
+        backend.close()
     return 0
