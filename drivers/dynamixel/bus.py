@@ -1,4 +1,4 @@
-"""A Dynamixel bus over pyserial: the instructions of both protocols on :class:`~.transactions.Transactions`.
+"""A Dynamixel bus on a byte link: the instructions of both protocols on :class:`~.transactions.Transactions`.
 
 PING and scan, READ, WRITE, REG_WRITE/ACTION, SYNC_WRITE, SYNC_READ and
 BULK_READ. A protocol 1.0 tick is 22 READs, and the Python between a reply and

@@ -1,8 +1,10 @@
 """Bus errors; each names the servo ids and the transaction that failed.
 
-All derive from :class:`conductor.errors.DriverError`, so the control loop
-treats them as hardware faults (safe state, then stop). The driver re-raises
-them with the joint names added.
+All derive from :class:`conductor.errors.DriverError` and are built by its kind
+constructors (``NoReplyError.no_reply(...)``, ...), so the control loop treats
+them as hardware faults (safe state, then stop) and their fields (kind, ids)
+travel with them. The driver re-raises them with the joint names, the port and
+a hint added (:meth:`~conductor.errors.DriverError.located`).
 """
 
 from __future__ import annotations
@@ -11,36 +13,43 @@ from conductor.errors import DriverError
 
 from .status_error import StatusError
 
+#: What to check when a servo reports an alarm (overload, overheating, input voltage).
+ALARM_HINT = ("the servo's load, temperature and supply voltage; the alarm clears by power cycle "
+              "(protocol 1.0) or REBOOT (2.0)")
+
+
+def servos(ids) -> str:
+    """``"servo 5"`` or ``"servos 5, 6"`` for messages."""
+    ids = [int(i) for i in ids]
+    return f"servo{'s' if len(ids) > 1 else ''} {', '.join(map(str, ids))}"
+
 
 class DynamixelError(DriverError):
-    """A Dynamixel bus transaction failed.
+    """A Dynamixel bus transaction failed (:attr:`ids` are the servo ids it concerns)."""
 
-    Attributes:
-        servo_ids: the ids the failure concerns.
-    """
-
-    def __init__(self, message: str, servo_ids: tuple[int, ...]):
-        super().__init__(message)
-        self.servo_ids = servo_ids
+    @property
+    def servo_ids(self) -> tuple[int, ...]:
+        """The servo ids the failure concerns (:attr:`ids`)."""
+        return self.ids
 
 
 class NoReplyError(DynamixelError):
-    """No complete status packet arrived in time, on every attempt."""
+    """No complete status packet arrived in time, on every attempt (kind ``no_reply``)."""
 
 
 class CorruptReplyError(DynamixelError):
-    """Status packets arrived but kept failing their checksum or CRC."""
+    """Status packets arrived but kept failing their checksum or CRC (kind ``corrupt_reply``)."""
 
 
 class ServoStatusError(DynamixelError):
-    """A servo answered with error flags set (alarm or rejected instruction).
+    """A servo answered with error flags set, an alarm or a rejected instruction (kind ``status``).
 
     Attributes:
-        status: the decoded error byte.
+        status: the decoded error byte of the first flagged servo (alarms first).
         data: the payload that came with it (present values are still valid).
     """
 
-    def __init__(self, message: str, servo_id: int, status: StatusError, data: bytes = b""):
-        super().__init__(message, (servo_id,))
+    def __init__(self, message: str, *, status: StatusError, data: bytes = b"", **fields):
+        super().__init__(message, **fields)
         self.status = status
         self.data = data

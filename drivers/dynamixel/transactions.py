@@ -14,14 +14,13 @@ reply sizes, timeout) and cached.
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 from . import status_error
-from .errors import CorruptReplyError, NoReplyError, ServoStatusError
+from .errors import ALARM_HINT, CorruptReplyError, NoReplyError, ServoStatusError, servos
+from .link import ByteLink
 from .packets import BROADCAST_ID, Packet
-from .port import Port
 from .protocol import codec_for
 from .timing import BusTiming
 
@@ -60,7 +59,7 @@ class Transactions:
     """Transactions on one serial bus; :class:`~.bus.DynamixelBus` adds the instructions.
 
     Args:
-        port: the byte transport (see :mod:`.port`).
+        link: the byte link and its clock (see :mod:`.link`).
         protocol: 1 or 2.
         timing: wire-time model used for timeouts.
         retries: extra attempts after a missing or corrupt reply.
@@ -68,10 +67,11 @@ class Transactions:
             2 everything, the factory default).
     """
 
-    def __init__(self, port: Port, protocol: int, timing: BusTiming, retries: int = 2, status_return_level: int = 2):
+    def __init__(self, link: ByteLink, protocol: int, timing: BusTiming, retries: int = 2,
+                 status_return_level: int = 2):
         if retries < 0:
             raise ValueError(f"bus retries must be >= 0, got {retries}")
-        self.port = port
+        self.link = link
         self.codec = codec_for(protocol)
         self.protocol = protocol
         self.timing = timing
@@ -82,7 +82,7 @@ class Transactions:
         self._lock = threading.Lock()
         self._plans: dict[tuple, Plan] = {}
         self._dirty = False
-        self._line_free = 0.0  # perf_counter time our last frame leaves the line
+        self._line_free = 0.0  # when our last frame leaves the line (link clock) [s]
 
     def _plan(self, what: str, frame: bytes, sizes: dict[int, int]) -> Plan:
         """The plan of an encoded instruction answered by ``sizes`` (servo id → data bytes)."""
@@ -100,13 +100,13 @@ class Transactions:
         return plan
 
     def _transmit(self, frame: bytes) -> float:
-        """Write ``frame``; returns when it starts on the line, after our earlier frames (``perf_counter``)."""
+        """Write ``frame``; returns when it starts on the line, after our earlier frames (link clock)."""
         if self._dirty:
-            self.port.discard_input()
+            self.link.discard_input()
             self._parser.reset()
             self._dirty = False
-        now = time.perf_counter()  # before the write: the frame cannot reach the line sooner
-        self.port.write(frame)
+        now = self.link.now()  # before the write: the frame cannot reach the line sooner
+        self.link.write(frame)
         self.stats.transactions += 1
         self.stats.bytes_sent += len(frame)
         return self._line_free if self._line_free > now else now
@@ -125,21 +125,21 @@ class Transactions:
 
     def _collect(self, plan: Plan, start: float) -> tuple[dict[int, Packet], int]:
         """The status packets of the plan's frame, sent at ``start``, and the corrupt frames seen."""
-        port, parser, stats, lengths = self.port, self._parser, self.stats, plan.lengths
+        link, parser, stats, lengths = self.link, self._parser, self.stats, plan.lengths
         if not lengths:
             self._line_free = start + self.timing.wire_time(len(plan.frame))
             return {}, 0
         deadline = start + plan.timeout
         if len(lengths) > 1:
             # Sleep through a chain of replies but its last part, so select wakes for few of them.
-            pause = start + plan.expected - WAKE_EARLY - time.perf_counter()
+            pause = start + plan.expected - WAKE_EARLY - link.now()
             if pause > 0:
-                time.sleep(pause)
+                link.sleep(pause)
         got: dict[int, Packet] = {}
         corrupt_before = parser.corrupt
         want = plan.total
         while True:
-            chunk = port.read(max(want - parser.pending, 1), deadline)
+            chunk = link.read(max(want - parser.pending, 1), deadline)
             if chunk:
                 stats.bytes_received += len(chunk)
                 for packet in parser.feed(chunk):
@@ -148,7 +148,7 @@ class Transactions:
                         want -= lengths[packet.id]
                 if len(got) == len(lengths):
                     break
-            elif time.perf_counter() >= deadline:
+            elif link.now() >= deadline:
                 break
         self._line_free = 0.0  # the replies are in, or the deadline passed: the line is free now
         corrupt = parser.corrupt - corrupt_before
@@ -198,14 +198,11 @@ class Transactions:
                 self._drain(plan.timeout)  # nor answer the next request
         if len(results) < len(ids):
             missing = tuple(i for i in ids if i not in results)
-            attempts = self.retries + 1
-            who = ", ".join(str(i) for i in missing)
+            tries = f"{self.retries + 1} attempts"
             if corrupt:
-                raise CorruptReplyError(
-                    f"servo {who}: corrupt status replies to {plan.what} ({corrupt} bad frames, {attempts} attempts)",
-                    missing,
-                )
-            raise NoReplyError(f"servo {who}: no status reply to {plan.what} ({attempts} attempts)", missing)
+                raise CorruptReplyError.corrupt_reply(
+                    servos(missing), f"to {plan.what} ({corrupt} bad frames, {tries})", ids=missing)
+            raise NoReplyError.no_reply(servos(missing), f"to {plan.what} ({tries})", ids=missing)
         if flagged:
             self._check_errors(plan.what, results)
         return results
@@ -226,11 +223,11 @@ class Transactions:
         Before a retry and after a transaction that failed, the replies to the attempt that timed out
         may still come; read as answers to the next request they would put the bus one request behind.
         """
-        now = time.perf_counter()
+        now = self.link.now()
         until, limit = now + quiet, now + 2 * quiet
         while now < limit:
-            chunk = self.port.read(4096, min(until, limit))
-            now = time.perf_counter()
+            chunk = self.link.read(4096, min(until, limit))
+            now = self.link.now()
             if chunk:
                 self.stats.bytes_received += len(chunk)
                 until = now + quiet
@@ -246,9 +243,10 @@ class Transactions:
         servo_id, packet = bad[0]
         status = status_error.decode(self.protocol, packet.error)
         also = f" (also servo {', '.join(str(i) for i, _ in bad[1:])})" if len(bad) > 1 else ""
-        error = ServoStatusError(f"servo {servo_id}: {status} in reply to {what}{also}", servo_id, status, packet.data)
-        error.servo_ids = tuple(i for i, _ in bad)
-        raise error
+        hint = (ALARM_HINT if status.alarm
+                else "the instruction's address, length and value against the servo's control table")
+        raise ServoStatusError.status(servos([servo_id]), f"{status} in reply to {what}{also}",
+                                      ids=[i for i, _ in bad], hint=hint, status=status, data=packet.data)
 
     def _replies_to(self, device_id: int, level: int) -> bool:
         return device_id != BROADCAST_ID and self.status_return_level >= level

@@ -12,8 +12,6 @@
 
 from __future__ import annotations
 
-import time
-
 from conductor.errors import DriverError
 from conductor_drivers.hubo_can import commands
 from conductor_drivers.hubo_can.bus_io import BusIO
@@ -27,8 +25,8 @@ POLL_INTERVAL = 0.01
 
 
 def initialize(io: BusIO, table: HuboCanTable, maps: list[BoardMap], sensors: list[SensorBoard],
-               timeout: float) -> None:
-    """Initialize every board and check each answers within ``timeout`` seconds."""
+               timeout: float, hint: str | None = None) -> None:
+    """Initialize every board and check each answers within ``timeout`` seconds (``hint``: what to check)."""
     expected = set()
     for bm in maps:
         io.send(bm.board.bus, commands.initialize(bm.board.bno), "bringup")
@@ -42,11 +40,14 @@ def initialize(io: BusIO, table: HuboCanTable, maps: list[BoardMap], sensors: li
     result = io.collect(expected, timeout, "bringup")
     if result.missing:
         names = {m[1] for m in result.missing}
-        described = [f"{bm.board.name} (bus {bm.board.bus}, joints {bm.joint_names})" for bm in maps
-                     if bm.board.name in names]
-        described += [f"{s.kind} board {s.sensor} (bus {s.bus})" for s in sensors if s.sensor in names]
-        described += ["power board (bus 1)"] if "power" in names else []
-        raise DriverError(f"hubo_can: no answer to initialize within {timeout:.2f} s from {', '.join(described)}")
+        boards = [bm for bm in maps if bm.board.name in names]
+        described = [f"{bm.board.name} on bus {bm.board.bus}" for bm in boards]
+        described += [f"{s.kind} board {s.sensor} on bus {s.bus}" for s in sensors if s.sensor in names]
+        described += [f"power board on bus {table.power_bus}"] if "power" in names else []
+        raise DriverError.device_missing(
+            f"board{'s' if len(described) > 1 else ''} {', '.join(described)}",
+            f"no answer to initialize within {timeout:.2f} s", ids=[bm.board.bno for bm in boards],
+            joints=[j.joint for bm in boards for j, _ in bm.joints], hint=hint)
 
 
 def _statuses(poller: Poller, boards: list[BoardMap], timeout: float) -> dict[str, list]:
@@ -62,21 +63,22 @@ def home(poller: Poller, maps: list[BoardMap], reply_timeout: float, home_timeou
     narrow = [bm for bm in maps if bm.board.kind != "2ch"]
     for bm in todo + narrow:
         poller.io.send(bm.board.bus, commands.home(bm.board.bno), "bringup")
-    deadline = time.monotonic() + home_timeout
+    link = poller.io.link
+    deadline = link.now() + home_timeout
     waiting = list(todo)
     while waiting:
-        time.sleep(POLL_INTERVAL)
+        link.sleep(POLL_INTERVAL)
         statuses = _statuses(poller, waiting, reply_timeout)
         for bm in list(waiting):
             states = [statuses[bm.board.name][j.channel].home_state for j, _ in bm.joints]
             failed = [j.joint for (j, _), s in zip(bm.joints, states) if s in HOME_FAILED]
             if failed:
-                raise DriverError(f"hubo_can: homing failed on {bm.board.name} (bus {bm.board.bus}): joints {failed}")
+                raise DriverError.bringup(f"board {bm.board.name} on bus {bm.board.bus}", "homing failed",
+                                          ids=[bm.board.bno], joints=failed)
             if all(s == 6 for s in states):
                 waiting.remove(bm)
-        if waiting and time.monotonic() > deadline:
-            raise DriverError(f"hubo_can: homing did not finish within {home_timeout:.1f} s on "
-                              + ", ".join(f"{bm.board.name} (joints {bm.joint_names})" for bm in waiting))
+        if waiting and link.now() > deadline:
+            raise _late(waiting, f"homing did not finish within {home_timeout:.1f} s")
     return [bm.board.name for bm in todo + narrow]
 
 
@@ -84,14 +86,22 @@ def controllers_on(poller: Poller, maps: list[BoardMap], reply_timeout: float, t
     """Turn every controller on and wait until each board reports RUN."""
     for bm in maps:
         poller.io.send(bm.board.bus, commands.controller_on(bm.board.bno), "bringup")
-    deadline = time.monotonic() + timeout
+    link = poller.io.link
+    deadline = link.now() + timeout
     waiting = list(maps)
     while waiting:
         statuses = _statuses(poller, waiting, reply_timeout)
         waiting = [bm for bm in waiting
                    if not all(statuses[bm.board.name][j.channel].controller_on for j, _ in bm.joints)]
-        if waiting and time.monotonic() > deadline:
-            raise DriverError(f"hubo_can: controller did not switch on within {timeout:.2f} s on "
-                              + ", ".join(f"{bm.board.name} (joints {bm.joint_names})" for bm in waiting))
+        if waiting and link.now() > deadline:
+            raise _late(waiting, f"controller did not switch on within {timeout:.2f} s")
         if waiting:
-            time.sleep(POLL_INTERVAL)
+            link.sleep(POLL_INTERVAL)
+
+
+def _late(boards: list[BoardMap], what: str) -> DriverError:
+    """``bringup`` fault naming the boards still waited for."""
+    return DriverError.bringup(f"board{'s' if len(boards) > 1 else ''} "
+                               + ", ".join(f"{bm.board.name} on bus {bm.board.bus}" for bm in boards), what,
+                               ids=[bm.board.bno for bm in boards],
+                               joints=[j.joint for bm in boards for j, _ in bm.joints])

@@ -1,5 +1,8 @@
 """The driver's side of the two buses: send frames, collect the replies of one exchange.
 
+The buses are a :class:`~.link.FrameLink` (python-can, or the emulator's
+in-memory pair in unit tests); deadlines are on the link's clock.
+
 Requests of a cycle are sent back to back and their replies collected together
 until all arrived or the deadline passed, so a cycle costs one wait rather
 than one per board (the boards answer within 180 µs; a Python thread cannot
@@ -10,8 +13,6 @@ gives the per-cycle frame budget.
 
 from __future__ import annotations
 
-import queue
-import time
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from conductor.errors import DriverError
 from conductor_drivers.hubo_can.busload import BusMeter
 from conductor_drivers.hubo_can.decoder import Reply, ReplyDecoder
 from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, Frame, FrameError
+from conductor_drivers.hubo_can.link import FrameLink
 from conductor_platforms.hubo_can_boards import HuboCanTable
 
 #: A reply is identified by (kind, source, first channel); first channel is 0 except 5-channel encoder part 1.
@@ -50,55 +52,54 @@ class Exchange:
 
 
 class BusIO:
-    """Two buses, their notifier threads and meters, and the robot's reply decoders.
+    """Two buses, their meters, and the robot's reply decoders.
 
     Args:
         table: the robot's boards (joint names for error messages).
-        buses: bus 0 and bus 1.
+        link: bus 0 and bus 1.
         names: human names of the buses for messages (e.g. the channels).
     """
 
-    def __init__(self, table: HuboCanTable, buses: Sequence[can.BusABC], names: Sequence[str]):
+    def __init__(self, table: HuboCanTable, link: FrameLink, names: Sequence[str]):
         self.table = table
-        self.buses = list(buses)
+        self.link = link
         self.names = list(names)
-        self.meters = [BusMeter(table.bitrate) for _ in buses]
-        self.categories = [Counter() for _ in buses]
-        self.decoders = [ReplyDecoder(table, bus) for bus in range(len(buses))]
+        self.meters = [BusMeter(table.bitrate) for _ in self.names]
+        self.categories = [Counter() for _ in self.names]
+        self.decoders = [ReplyDecoder(table, bus) for bus in range(len(self.names))]
         self.unexpected = 0
         self.error_frames = 0
-        self._inbox: queue.Queue[tuple[int, can.Message]] = queue.Queue()
-        self._notifiers = [can.Notifier(bus, [lambda msg, i=i: self._inbox.put((i, msg))], timeout=0.05)
-                           for i, bus in enumerate(self.buses)]
 
     def close(self) -> None:
-        """Stop the notifier threads and shut the buses down."""
-        for notifier in self._notifiers:
-            notifier.stop(timeout=1.0)
-        for bus in self.buses:
-            bus.shutdown()
+        """Release the link (stops its threads, shuts the buses down)."""
+        self.link.close()
 
-    def joints_of(self, source: str) -> str:
-        """The joints on board ``source`` as text, for error messages."""
-        joints = [j.joint for j in self.table.joints if j.board == source]
-        return " ".join(joints) if joints else "no joints"
+    def on_bus(self, bus: int) -> tuple[list[str], list[str]]:
+        """The boards on ``bus`` and their joints, for messages."""
+        boards = [b.name for b in self.table.boards if b.bus == bus]
+        return boards, [j.joint for j in self.table.joints if j.board in boards]
 
     def send(self, bus: int, frame: Frame, category: str) -> None:
-        """Send ``frame`` on ``bus``; a failed send raises :class:`DriverError` naming the bus."""
+        """Send ``frame`` on ``bus``; a failed send raises :class:`DriverError` (``transport_lost``) naming the bus."""
         try:
-            self.buses[bus].send(can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False))
+            self.link.send(bus, can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False))
         except can.CanError as exc:
-            raise DriverError(f"hubo_can: send on bus {bus} ({self.names[bus]}) failed, frame {frame}: {exc}") from exc
+            boards, joints = self.on_bus(bus)
+            raise DriverError.transport_lost(f"bus {bus} ({self.names[bus]})", f"send of {frame}: {exc}",
+                                             joints=joints) from exc
         self.meters[bus].add(frame)
         self.categories[bus][category] += 1
 
     def drain(self) -> None:
-        """Drop replies that arrived after their exchange ended (counted as unexpected)."""
-        while True:
-            try:
-                bus, msg = self._inbox.get_nowait()
-            except queue.Empty:
-                return
+        """Drop replies that arrived after their exchange ended (counted as unexpected).
+
+        Error frames are not dropped: a bus-off that arrived between two exchanges raises here.
+        """
+        while (item := self.link.receive(self.link.now())) is not None:
+            bus, msg = item
+            if msg.is_error_frame:
+                self._error_frame(bus, msg)
+                continue
             self._account(bus, msg)
             self.unexpected += 1
 
@@ -109,25 +110,24 @@ class BusIO:
             DriverError: a bus reported bus-off, or a reply frame did not fit its
                 layout (the message names the board and its joints).
         """
-        start = time.perf_counter()
+        link = self.link
+        start = link.now()
         deadline = start + timeout
         replies: dict[ReplyKey, Reply] = {}
         latency = 0.0
         while not expected <= replies.keys():
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0.0:
+            if link.now() >= deadline:
                 break
-            try:
-                bus, msg = self._inbox.get(timeout=remaining)
-            except queue.Empty:
+            item = link.receive(deadline)
+            if item is None:
                 break
-            reply = self._decode(bus, msg, category)
+            reply = self._decode(*item, category)
             if reply is None:
                 continue
             key = reply_key(reply)
             replies[key] = reply
             if key in expected:
-                latency = time.perf_counter() - start
+                latency = link.now() - start
         return Exchange(replies, expected - replies.keys(), latency)
 
     def _account(self, bus: int, msg: can.Message) -> Frame | None:
@@ -137,15 +137,17 @@ class BusIO:
         self.meters[bus].add(frame)
         return frame
 
+    def _error_frame(self, bus: int, msg: can.Message) -> None:
+        """Count an error frame; raise ``bus_off`` naming the bus, its boards and joints if it says so."""
+        self.error_frames += 1
+        if msg.arbitration_id & CAN_ERR_BUSOFF:
+            boards, joints = self.on_bus(bus)
+            raise DriverError.bus_off(f"bus {bus} ({self.names[bus]})", f"error frame 0x{msg.arbitration_id:03X}; "
+                                      f"unreachable boards {' '.join(boards)}", joints=joints)
+
     def _decode(self, bus: int, msg: can.Message, category: str) -> Reply | None:
         if msg.is_error_frame:
-            self.error_frames += 1
-            if msg.arbitration_id & CAN_ERR_BUSOFF:
-                boards = [b.name for b in self.table.boards if b.bus == bus]
-                joints = [j.joint for j in self.table.joints if j.board in boards]
-                raise DriverError(f"hubo_can: bus {bus} ({self.names[bus]}) is bus-off (error frame "
-                                  f"0x{msg.arbitration_id:03X}); unreachable boards {' '.join(boards)}, "
-                                  f"joints {' '.join(joints)}")
+            self._error_frame(bus, msg)
             return None
         frame = self._account(bus, msg)
         if frame is None:
@@ -156,8 +158,11 @@ class BusIO:
             reply = self.decoders[bus].decode(frame)
         except FrameError as exc:
             source = self.decoders[bus].source(frame.can_id)
-            raise DriverError(f"hubo_can: garbled frame on bus {bus} ({self.names[bus]}) from {source} "
-                              f"(joints {self.joints_of(source)}): {exc}") from exc
+            raise DriverError.corrupt_reply(
+                f"board {source} on bus {bus} ({self.names[bus]})", f"(garbled frame 0x{frame.can_id:03X}: {exc})",
+                ids=[b.bno for b in self.table.boards if b.name == source],
+                joints=[j.joint for j in self.table.joints if j.board == source],
+            ) from exc
         if reply is None:
             self.unexpected += 1
         return reply
@@ -169,5 +174,5 @@ class BusIO:
 
     def reset_counts(self) -> None:
         """Start the meters and frame categories afresh (after bring-up)."""
-        self.meters = [BusMeter(self.table.bitrate) for _ in self.buses]
-        self.categories = [Counter() for _ in self.buses]
+        self.meters = [BusMeter(self.table.bitrate) for _ in self.names]
+        self.categories = [Counter() for _ in self.names]

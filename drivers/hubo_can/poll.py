@@ -115,20 +115,22 @@ class Poller:
         self.max_latency = max(self.max_latency, result.latency)
         if result.missing:
             self.timeouts += 1
-            raise DriverError(self._missing_message(result.missing, timeout))
+            raise self._missing_error(result.missing, timeout)
         self._decode(result.replies, ft, imu, running, velocity)
 
-    def _missing_message(self, missing: set[ReplyKey], timeout: float) -> str:
+    def _missing_error(self, missing: set[ReplyKey], timeout: float) -> DriverError:
+        """``no_reply`` naming every board whose replies are missing, their buses and joints."""
         by_source: dict[str, list[str]] = defaultdict(list)
         for kind, source, _ in sorted(missing):
             by_source[source].append(kind)
-        parts = []
-        for source, kinds in by_source.items():
-            bm = next((b for b in self.maps if b.board.name == source), None)
-            where = (f"{source} (bus {bm.board.bus}, joints {bm.joint_names})" if bm
-                     else f"sensor board {source}")
-            parts.append(f"{where}: no {'/'.join(sorted(set(kinds)))} reply")
-        return f"hubo_can: within {timeout * 1e3:.1f} ms, " + "; ".join(parts)
+        maps = {bm.board.name: bm for bm in self.maps}
+        boards = [maps[s] for s in by_source if s in maps]
+        sensors = [s for s in by_source if s not in maps]
+        where = [f"{bm.board.name} on bus {bm.board.bus}" for bm in boards] + [f"sensor board {s}" for s in sensors]
+        what = "; ".join(f"{source}: no {'/'.join(sorted(set(kinds)))}" for source, kinds in by_source.items())
+        return DriverError.no_reply(f"board{'s' if len(where) > 1 else ''} {', '.join(where)}",
+                                    f"within {timeout * 1e3:.1f} ms ({what})", ids=[bm.board.bno for bm in boards],
+                                    joints=[j.joint for bm in boards for j, _ in bm.joints])
 
     def _decode(self, replies: dict, ft: list[SensorBoard], imu: list[SensorBoard], running: bool,
                 velocity: bool) -> None:
@@ -161,7 +163,7 @@ class Poller:
             step = new_pos - r.pos
             jumped = updated & (np.abs(step) > self.max_joint_step * self.age)
             if np.any(jumped):
-                raise DriverError(self._jump_message(step, jumped))
+                raise self._jump_error(step, jumped)
             r.vel = np.where(updated, step / (self.age * self.period), r.vel)
             self.age[updated] = 0
         r.pos = new_pos
@@ -175,21 +177,25 @@ class Poller:
                 r.sensors[f"imu.{s.sensor}.*"] = imu_values(reply.value, s)
 
     def _check_status(self, bm: BoardMap, motors: list[MotorStatus], running: bool) -> None:
+        board = f"board {bm.board.name} on bus {bm.board.bus}"
         for joint, _ in bm.joints:
             motor = motors[joint.channel]
             if motor.errors:
-                raise DriverError(f"hubo_can: board {bm.board.name} (bus {bm.board.bus}) channel {joint.channel} "
-                                  f"reports {' '.join(motor.errors)}: joint {joint.joint} "
-                                  f"(board joints {bm.joint_names})")
+                raise DriverError.status(board, f"{' '.join(motor.errors)} on channel {joint.channel}",
+                                         ids=[bm.board.bno], joints=[joint.joint])
             if running and not motor.controller_on:
-                raise DriverError(f"hubo_can: board {bm.board.name} (bus {bm.board.bus}) switched its controller "
-                                  f"off: joint {joint.joint} (board joints {bm.joint_names})")
+                raise DriverError.status(board, f"its controller off on channel {joint.channel} (it switched "
+                                         "itself off)", ids=[bm.board.bno], joints=[joint.joint])
 
-    def _jump_message(self, step: np.ndarray, jumped: np.ndarray) -> str:
-        parts = []
+    def _jump_error(self, step: np.ndarray, jumped: np.ndarray) -> DriverError:
+        parts, boards, joints = [], [], []
         for bm in self.maps:
             for joint, index in bm.joints:
                 if jumped[index]:
-                    parts.append(f"{bm.board.name} (bus {bm.board.bus}) channel {joint.channel}, joint {joint.joint}: "
-                                 f"{step[index]:+.3f} rad")
-        return (f"hubo_can: encoder jump larger than {self.max_joint_step} rad in one cycle: " + "; ".join(parts))
+                    parts.append(f"{bm.board.name} channel {joint.channel} {step[index]:+.3f} rad")
+                    boards.append(bm)
+                    joints.append(joint.joint)
+        names = sorted({f"{bm.board.name} on bus {bm.board.bus}" for bm in boards})
+        return DriverError.encoder_jump(f"board{'s' if len(names) > 1 else ''} {', '.join(names)}",
+                                        f"larger than {self.max_joint_step} rad in one cycle: {'; '.join(parts)}",
+                                        ids=sorted({bm.board.bno for bm in boards}), joints=joints)

@@ -1,8 +1,17 @@
-"""Byte transport under the bus: a pyserial port read against deadlines.
+"""The byte link under the bus: the :class:`ByteLink` seam and its pyserial implementation.
+
+The transactions (:mod:`.transactions`) see the wire only through a
+:class:`ByteLink`: write bytes, read what arrived before a deadline, drop stale
+input, and the clock those deadlines are on. :class:`SerialLink` is the real
+one (a USB adapter, an emulator's pty, a pyserial URL); unit tests use
+the in-memory link of the emulator
+(:class:`conductor_drivers.dynamixel.emulator.link.ChainLink`), which feeds the
+emulated chain directly on a fake clock, so retries, resync and fault paths run
+deterministically with no pty, thread or sleep.
 
 Changing ``Serial.timeout`` reconfigures the tty (a ``tcsetattr`` call), so a
-hot loop must not set it per transaction. On POSIX ports this module waits
-with ``select`` on the file descriptor and reads what has arrived; pyserial
+hot loop must not set it per transaction. On POSIX ports :class:`SerialLink`
+waits with ``select`` on the file descriptor and reads what has arrived; pyserial
 URL ports without a descriptor (``loop://``, ``socket://``) fall back to
 ``Serial.read`` with the timeout set only when it changes.
 """
@@ -13,10 +22,33 @@ import logging
 import os
 import select
 import time
+from typing import Protocol
 
 import serial
 
 log = logging.getLogger(__name__)
+
+
+class ByteLink(Protocol):
+    """A half-duplex byte stream to a servo chain, with the clock its deadlines are on."""
+
+    def write(self, data: bytes) -> None:
+        """Send ``data`` completely."""
+
+    def read(self, size: int, deadline: float) -> bytes:
+        """Up to ``size`` bytes, waiting until some arrive or :meth:`now` reaches ``deadline`` [s]."""
+
+    def discard_input(self) -> None:
+        """Drop bytes received but not read (stale or late replies)."""
+
+    def now(self) -> float:
+        """The link's clock [s] (monotonic)."""
+
+    def sleep(self, seconds: float) -> None:
+        """Let ``seconds`` pass on the link's clock."""
+
+    def close(self) -> None:
+        """Release the link."""
 
 
 def open_serial(port: str, baud: float, low_latency: bool = True) -> serial.Serial:
@@ -37,11 +69,11 @@ def open_serial(port: str, baud: float, low_latency: bool = True) -> serial.Seri
     return ser
 
 
-class Port:
-    """Deadline-based reads and plain writes over an open pyserial port.
+class SerialLink:
+    """A :class:`ByteLink` over an open pyserial port, on ``time.perf_counter``.
 
     Args:
-        ser: the open port; the :class:`Port` does not close it.
+        ser: the open port; :meth:`close` closes it.
     """
 
     def __init__(self, ser: serial.Serial):
@@ -91,3 +123,15 @@ class Port:
     def discard_input(self) -> None:
         """Drop bytes received but not read (stale or late replies)."""
         self.serial.reset_input_buffer()
+
+    def now(self) -> float:
+        """``time.perf_counter()`` [s]."""
+        return time.perf_counter()
+
+    def sleep(self, seconds: float) -> None:
+        """``time.sleep``."""
+        time.sleep(seconds)
+
+    def close(self) -> None:
+        """Close the port."""
+        self.serial.close()
