@@ -7,36 +7,37 @@ data with one BULK_READ; :meth:`DynamixelDriver.write` sends every goal
 position in one SYNC_WRITE. Joint ↔ servo conversion is the
 :class:`~.joint_map.JointMap` of the platform's servo table and the robot's
 calibration file. Bus faults are retried within the bus's bounded timeouts,
-then raised as :class:`~conductor.errors.DriverError` naming servo and joint.
-:meth:`DynamixelDriver.configure` sets 1 ns timer slack on the calling thread
-(the control loop's) so the bus's sub-millisecond sleeps end on time.
+then raised as :class:`~conductor.errors.DriverError` of their kind
+(``no_reply``, ``corrupt_reply``, ``status``) naming servo ids, joints and the
+port; configure-time faults (``cannot_open``, ``device_missing``,
+``wrong_model``) add the ``conductor emulate dynamixel`` command that stands in.
+The bus runs on a :class:`~.link.ByteLink` (:meth:`DynamixelDriver._open_link`:
+the serial port). :meth:`DynamixelDriver.configure` sets 1 ns timer slack on the
+calling thread (the control loop's) so the bus's sub-millisecond sleeps end on time.
 """
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
 from conductor.driver import Driver, DriverContext
-from conductor.errors import ConfigError, DriverError, SafetyError
+from conductor.errors import ConfigError, DriverError
 from conductor.platform import Platform
 from conductor.state import State
 from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 
 from .bus import DynamixelBus
 from .calibration import load_calibration
-from .errors import DynamixelError
+from .errors import DynamixelError, servos
 from .joint_map import JointMap
+from .link import ByteLink, SerialLink, open_serial
 from .models import RETURN_DELAY_UNIT
-from .port import Port, open_serial
 from .sensor_node import DATA_ADDRESS, NODE_TABLES, NodeData
 from .timing import BusTiming, fine_timer_slack
 from .transactions import BusStats
-
-log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -67,8 +68,12 @@ class DynamixelOptions:
     calibration: str = ""
 
 
-class DynamixelDriver(Driver):
-    """Mini tier: joints on Dynamixel servos, ankle F/T and pelvis IMU on bus sensor nodes."""
+class DynamixelDriver(Driver[DynamixelOptions]):
+    """Mini tier: joints on Dynamixel servos, ankle F/T and pelvis IMU on bus sensor nodes.
+
+    After the e-stop latched, each ``write()`` re-sends the held goals (harmless on
+    hardware; it is what advances a lockstep emulator's clock).
+    """
 
     name: ClassVar[str] = "dynamixel"
     Options: ClassVar[type] = DynamixelOptions
@@ -76,9 +81,12 @@ class DynamixelDriver(Driver):
     def __init__(self, platform: Platform, options: DynamixelOptions, context: DriverContext):
         super().__init__(platform, options, context)
         try:
-            self.table: ServoTable = hardware_of(platform).table(options.variant)
+            hardware = hardware_of(platform)
+            self.table: ServoTable = hardware.table(options.variant)
         except KeyError as exc:
             raise ConfigError(f"driver.options: {exc.args[0]}") from None
+        #: The servo table variant in use.
+        self.variant = options.variant or next(iter(hardware.variants))
         calibration = load_calibration(options.calibration) if options.calibration else None
         if calibration is not None and calibration.platform != platform.name:
             raise ConfigError(
@@ -99,43 +107,56 @@ class DynamixelDriver(Driver):
         self._ids = [int(i) for i in self.joints.ids]
         self.bus: DynamixelBus | None = None
         self._stats = BusStats()
-        self._serial = None
+        self._link: ByteLink | None = None
         self._last_raw: np.ndarray | None = None
-        self._latched = False
         self._held: np.ndarray | None = None
         self._clipped = 0
-        self._safe_state_error: str | None = None
 
     def provides(self) -> list[str]:
         """Joint variables and the sensors the table's nodes measure."""
         nodes = [f"{n.kind}.{n.sensor}.*" for n in self.table.sensor_nodes]
         return ["joint.*.pos", "joint.*.vel", "joint.*.tau"] + nodes
 
-    # -- lifecycle ------------------------------------------------------------------------
+    @property
+    def emulate_command(self) -> str:
+        """The ``conductor emulate`` command that stands in for this robot's bus."""
+        return (f"`conductor emulate dynamixel --physics mujoco --platform {self.platform.name} "
+                f"--variant {self.variant}` (then driver.options.port=<the /dev/pts/N it prints>)")
 
-    def configure(self) -> None:
+    # -- hooks ----------------------------------------------------------------------------
+
+    def _configure(self) -> None:
         """Open the port, check every servo and node answers with the right model, set return delays."""
         opts = self.options
         fine_timer_slack()
         try:
-            self._serial = open_serial(opts.port, opts.baud)
+            self._link = self._open_link()
         except (OSError, ValueError) as exc:
-            raise DriverError(f"dynamixel: cannot open port {opts.port!r}: {exc}") from exc
+            raise DriverError.cannot_open(f"port {opts.port}", str(exc), hint=(
+                f"the path and its permissions (dialout group); without hardware: {self.emulate_command}")) from exc
         timing = BusTiming(opts.baud, opts.return_delay_us * 1e-6, opts.latency_ms * 1e-3, opts.timeout_scale)
-        self.bus = DynamixelBus(Port(self._serial), self.protocol, timing, retries=opts.retries)
+        self.bus = DynamixelBus(self._link, self.protocol, timing, retries=opts.retries)
         self._stats = self.bus.stats
         expected = {i: self.joints.model.model_number for i in self._ids}
         expected |= {n.id: NODE_TABLES[n.kind].model_number for n, _ in self._nodes}
         found = self.bus.scan(list(expected), retries=opts.retries)
         missing = [i for i in expected if i not in found]
         if missing:
-            raise DriverError(f"dynamixel on {opts.port}: no reply from {self.joints.describe_ids(missing)}")
+            raise DriverError.device_missing(servos(missing), f"no reply to PING on {opts.port}", ids=missing,
+                                             joints=self.joints.names_of(missing), hint=(
+                f"power and wiring of these devices, their ids and baud rate ({opts.baud:.0f}); "
+                f"without hardware: {self.emulate_command}"))
         wrong = [i for i, model in expected.items() if found[i] not in (model, None)]
         if wrong:
-            raise DriverError(f"dynamixel on {opts.port}: unexpected model number on "
-                              f"{self.joints.describe_ids(wrong)} (want {expected[wrong[0]]}, got {found[wrong[0]]})")
+            raise DriverError.wrong_model(servos(wrong), want=expected[wrong[0]], got=found[wrong[0]], ids=wrong,
+                                          joints=self.joints.names_of(wrong),
+                                          hint=f"driver.options.variant ({self.variant}) against the robot's servos")
         self._guard(self._set_return_delays)
         self._last_raw = self._guard(self._read_servos)[0]
+
+    def _open_link(self) -> ByteLink:
+        """The byte link to the bus: the configured serial port (tests substitute an in-memory link)."""
+        return SerialLink(open_serial(self.options.port, self.options.baud))
 
     def _set_return_delays(self) -> None:
         value = round(self.options.return_delay_us * 1e-6 / RETURN_DELAY_UNIT)
@@ -145,14 +166,13 @@ class DynamixelDriver(Driver):
             if self.bus.read(device_id, reg.address, 1)[0] != value:
                 self.bus.write(device_id, reg.address, bytes((value,)))
 
-    def activate(self) -> None:
+    def _activate(self) -> None:
         """Goals := present positions, then torque on: the robot holds where it stands."""
         raw, _, _ = self._guard(self._read_servos)
-        self._send_goals(raw)
-        self._torque(True)
-        self._latched = False
+        self._guard(self._send_goals, raw)
+        self._guard(self._torque, True)
 
-    def read(self, state: State) -> None:
+    def _read(self, state: State) -> None:
         """Fill ``joint.*.pos/vel/tau`` and the sensor nodes' ``ft.*`` / ``imu.*``."""
         position, velocity, effort = self._guard(self._read_servos)
         joints = self.joints
@@ -164,63 +184,42 @@ class DynamixelDriver(Driver):
             for node, codec in self._nodes:
                 state.assign(f"{node.kind}.{node.sensor}.*", codec.decode(data[node.id]))
 
-    def write(self, state: State) -> None:
-        """Send ``joint.*.cmd`` as goal positions (one SYNC_WRITE).
-
-        Once the e-stop latched, the held goals are re-sent instead (harmless on
-        hardware; it is what advances a lockstep emulator's clock).
-
-        Raises:
-            SafetyError: a command is not finite or outside its joint's limits; nothing is sent.
-        """
-        command = state.view("joint.*.cmd")
-        lower, upper = self._platform_limits
-        bad = ~np.isfinite(command) | (command < lower - 1e-9) | (command > upper + 1e-9)
-        if np.any(bad):
-            named = ", ".join(f"{j}={c}" for j, c, b in zip(self.joints.names, command, bad) if b)
-            raise SafetyError(f"dynamixel: joint.*.cmd rejected for {named} (non-finite or beyond the joint limits)")
-        if self._latched:
-            if self._held is not None:
-                self._guard(self._send_goals, self._held)
-            return
+    def _send_targets(self, cmd: np.ndarray) -> None:
+        """Goal positions in one SYNC_WRITE (joints narrowed to their servo's travel are clipped, counted)."""
         limits = self.joints.limits
-        self._clipped += int(np.count_nonzero((command < limits[:, 0]) | (command > limits[:, 1])))
-        self._guard(self._send_goals, self.joints.goals(command))
+        self._clipped += int(np.count_nonzero((cmd < limits[:, 0]) | (cmd > limits[:, 1])))
+        self._guard(self._send_goals, self.joints.goals(cmd))
 
-    def safe_state(self) -> None:
-        """``hold``: goals := last measured positions, torque on; ``torque_off``: every servo limp.
+    def _send_held(self) -> None:
+        """Re-send the goals the latch held (also after ``torque_off``: limp servos ignore them)."""
+        if self._held is not None:
+            self._guard(self._send_goals, self._held)
 
-        Latches until the next :meth:`activate`; never raises (errors go to :meth:`metrics`).
-        """
-        self._latched = True
-        if self.bus is None:
-            return
+    def _hold(self) -> None:
+        """Goals := last measured positions (re-read if the bus allows), torque on."""
         try:
-            if self.context.safe_mode == "torque_off":
-                self._torque(False)
-                self._held = self._last_raw
-                return
-            try:
-                self._last_raw = self._read_servos()[0]
-            except DynamixelError as exc:  # hold the last pose we saw
-                self._safe_state_error = str(exc)
-            self._held = self._last_raw
-            if self._held is not None:
-                self._send_goals(self._held)
-            self._torque(True)
-        except Exception as exc:
-            self._safe_state_error = f"{type(exc).__name__}: {exc}"
-            log.error("dynamixel safe_state failed: %s", exc)
+            self._last_raw = self._read_servos()[0]
+        except DynamixelError as exc:  # hold the last pose we saw
+            self._note_safe_state_error(exc)
+        self._held = self._last_raw
+        if self._held is not None:
+            self._send_goals(self._held)
+        self._torque(True)
 
-    def close(self) -> None:
+    def _limp(self) -> None:
+        """Torque off on every servo."""
+        self._held = self._last_raw
+        self._torque(False)
+
+    def _close(self) -> None:
         """Close the port."""
-        if self._serial is not None:
-            self._serial.close()
-            self._serial = None
+        if self._link is not None:
+            self._link.close()
+            self._link = None
             self.bus = None
 
-    def metrics(self) -> dict[str, Any]:
-        """Bus counters, joints narrowed to their servo travel, clipped commands, e-stop errors."""
+    def _metrics(self) -> dict[str, Any]:
+        """Bus counters, joints narrowed to their servo travel, clipped commands."""
         stats = self._stats
         return {
             "port": self.options.port,
@@ -231,24 +230,18 @@ class DynamixelDriver(Driver):
             "corrupt_frames": stats.corrupt,
             "joints_narrowed_to_servo_travel": self.joints.narrowed,
             "clipped_commands": self._clipped,
-            "safe_state_error": self._safe_state_error,
         }
 
     # -- bus helpers ----------------------------------------------------------------------
 
-    @property
-    def _platform_limits(self) -> tuple[np.ndarray, np.ndarray]:
-        return (np.array([j.lower for j in self.platform.joints]), np.array([j.upper for j in self.platform.joints]))
-
     def _guard(self, fn, *args):
-        """Run a bus operation; re-raise bus errors naming joints and port."""
-        if self.bus is None:
-            raise DriverError("dynamixel: used before configure() or after close()")
+        """Run a bus operation; re-raise bus errors with the joints and the port added."""
         try:
             return fn(*args)
         except DynamixelError as exc:
-            where = self.joints.describe_ids(exc.servo_ids)
-            raise DriverError(f"dynamixel on {self.options.port}: {where}: {exc}") from exc
+            opts = self.options
+            hint = f"{exc.hint}; port {opts.port} at {opts.baud:.0f} baud"
+            raise exc.located(joints=self.joints.names_of(exc.ids), hint=hint) from exc
 
     def _read_servos(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         address, size = self._block

@@ -78,14 +78,10 @@ class JointMap:
             return np.array([model["cw_angle_limit"].default, model["ccw_angle_limit"].default], dtype=float)
         return np.array([model["min_position_limit"].default, model["max_position_limit"].default], dtype=float)
 
-    def servo_of(self, index: int) -> str:
-        """``"joint LKN (servo 10)"`` for messages."""
-        return f"joint {self.names[index]} (servo {self.ids[index]})"
-
-    def describe_ids(self, ids) -> str:
-        """Joint and servo names for a set of servo ids."""
+    def names_of(self, ids) -> tuple[str, ...]:
+        """The joints driven by servo ``ids`` (ids of sensor nodes name none)."""
         where = {int(i): k for k, i in enumerate(self.ids)}
-        return ", ".join(self.servo_of(where[i]) if i in where else f"servo {i}" for i in ids)
+        return tuple(self.names[where[int(i)]] for i in ids if int(i) in where)
 
     def goals(self, q: np.ndarray) -> np.ndarray:
         """Raw goal positions for joint angles ``q`` [rad], clipped to :attr:`limits`."""

@@ -15,17 +15,20 @@ so every cycle carries about the same number of frames.
 Bring-up (:mod:`.bringup`): :meth:`HuboCanDriver.configure` initializes every
 board and checks it answers; :meth:`HuboCanDriver.activate` homes the boards
 that are not homed (option ``home``), sends the measured pose as reference and
-turns every controller on. :meth:`HuboCanDriver.safe_state` turns every
-controller off (``torque_off``; later cycles send the measured pose as
-reference, as hubo-ach's compliant mode did) or keeps sending the last
-measured pose (``hold``); later commands are ignored.
+turns every controller on (if that fails, every controller is switched off
+again). :meth:`HuboCanDriver.safe_state` turns every controller off
+(``torque_off``; later cycles send the measured pose as reference, as
+hubo-ach's compliant mode did) or keeps sending the last measured pose
+(``hold``); later commands are ignored.
 
 Faults raise :class:`~conductor.errors.DriverError` naming board, bus and
 joints in the cycle whose replies show them (see :mod:`.poll`): a missing
-reply, a garbled frame, a status error flag or a controller that switched
-itself off, an encoder jump, a bus-off error frame or a failed send. Status is
-polled round robin, so a status flag shows within ``boards on the bus ·
-status_divider`` cycles.
+reply (``no_reply``), a garbled frame (``corrupt_reply``), a status error flag
+or a controller that switched itself off (``status``), an encoder jump
+(``encoder_jump``), a bus-off error frame (``bus_off``) or a failed send
+(``transport_lost``). Status is polled round robin, so a status flag shows
+within ``boards on the bus · status_divider`` cycles. The buses are a
+:class:`~.link.FrameLink` (:meth:`HuboCanDriver._open_link`).
 """
 
 from __future__ import annotations
@@ -35,13 +38,14 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from conductor.driver import Driver, DriverContext
-from conductor.errors import DriverError, SafetyError
+from conductor.driver import Driver, DriverContext, Phase
+from conductor.errors import DriverError
 from conductor.platform import Platform
 from conductor.state import State
 from conductor_drivers.hubo_can import bringup, commands
 from conductor_drivers.hubo_can.bus_io import BusIO
 from conductor_drivers.hubo_can.frame import Frame
+from conductor_drivers.hubo_can.link import CanLink, FrameLink
 from conductor_drivers.hubo_can.poll import Poller
 from conductor_drivers.hubo_can.state_map import BoardMap, board_maps, reference_frames
 from conductor_drivers.hubo_can.tables import board_table
@@ -94,7 +98,7 @@ class HuboCanOptions:
             raise ValueError(f"encoder_divider: need bus 0 and bus 1, got {self.encoder_divider}")
 
 
-class HuboCanDriver(Driver):
+class HuboCanDriver(Driver[HuboCanOptions]):
     """The ``hubo_can`` driver (see the module docstring)."""
 
     name: ClassVar[str] = "hubo_can"
@@ -108,16 +112,12 @@ class HuboCanDriver(Driver):
             self.ft = [self.table.sensor(s.name) for s in platform.sensors_of("ft")]
             self.imu = [self.table.sensor(s.name) for s in platform.sensors_of("imu")]
         except (KeyError, ValueError) as exc:
-            raise DriverError(f"hubo_can: {exc}") from exc
-        self.lower = np.array([j.lower for j in platform.joints])
-        self.upper = np.array([j.upper for j in platform.joints])
+            raise DriverError.setup(self.name, str(exc), hint="the platform's hardware['hubo_can'] board table") \
+                from exc
         self.io: BusIO | None = None
         self.poller: Poller | None = None
         self.cycle = 0
-        self.active = False
-        self.latched = False
         self.hold_pose: np.ndarray | None = None
-        self.safe_state_error: str | None = None
         self._status_next = [0, 0]
         self._on_bus = [[bm for bm in self.maps if bm.board.bus == b] for b in (0, 1)]
         self._final_metrics: dict[str, Any] = {}
@@ -127,47 +127,55 @@ class HuboCanDriver(Driver):
         """Reply deadline of one exchange [s]."""
         return self.options.lockstep_reply_timeout if self.context.lockstep else self.options.reply_timeout
 
-    # -- lifecycle -------------------------------------------------------------------
+    @property
+    def emulate_command(self) -> str:
+        """The ``conductor emulate`` command that stands in for this robot's boards."""
+        return (f"`conductor emulate hubo-can --platform {self.platform.name} --interface remote --physics mujoco` "
+                "(then driver.options.interface=remote and its bus0/bus1 URLs as driver.options.channels)")
 
-    def configure(self) -> None:
+    # -- hooks -----------------------------------------------------------------------
+
+    def _configure(self) -> None:
         """Open both buses, initialize every board, read encoders, sensors and currents; nothing moves."""
         opts = self.options
         try:
-            buses = open_buses(opts.interface, opts.channels)
+            link = self._open_link()
         except Exception as exc:  # python-can raises interface-specific errors (CanError, OSError, ...)
-            raise DriverError(f"hubo_can: cannot open {opts.interface} buses {opts.channels}: {exc}") from exc
-        self.io = BusIO(self.table, buses, opts.channels)
+            raise DriverError.cannot_open(f"{opts.interface} buses {', '.join(opts.channels)}", str(exc), hint=(
+                f"the interfaces are up (`ip link`), or without hardware: {self.emulate_command}")) from exc
+        self.io = BusIO(self.table, link, opts.channels)
         self.poller = Poller(self.io, self.maps, self.context.period, opts.max_joint_step, opts.torque_constant)
-        bringup.initialize(self.io, self.table, self.maps, self.ft + self.imu, opts.bringup_timeout)
+        hint = (f"power and CAN wiring of these boards and the bitrate ({self.table.bitrate / 1e6:g} Mbit/s) on "
+                f"{', '.join(opts.channels)}; without hardware: {self.emulate_command}")
+        bringup.initialize(self.io, self.table, self.maps, self.ft + self.imu, opts.bringup_timeout, hint)
         self.poller.exchange(timeout=max(self.timeout, opts.bringup_timeout), ft=self.ft, imu=self.imu,
                              currents=self.maps)
 
-    def activate(self) -> None:
+    def _open_link(self) -> FrameLink:
+        """Bus 0 and bus 1 of ``options.interface`` (tests substitute the emulator's in-memory pair)."""
+        return CanLink(open_buses(self.options.interface, self.options.channels))
+
+    def _activate(self) -> None:
         """Home (option ``home``), send the measured pose as reference, turn every controller on.
 
-        On a fault every controller is switched off again before the error is raised.
+        On a fault the base class switches every controller off again (:meth:`_limp`).
         """
-        poller = self._require_poller()
+        poller = self.poller
         opts = self.options
         timeout = max(self.timeout, opts.bringup_timeout)
-        try:
-            if opts.home:
-                bringup.home(poller, self.maps, timeout, opts.home_timeout)
-            poller.exchange(timeout=timeout)
-            self._send_references(poller.readings.pos)
-            bringup.controllers_on(poller, self.maps, timeout, opts.bringup_timeout)
-            poller.exchange(timeout=timeout, currents=self.maps)
-        except DriverError:  # the loop only makes an active driver safe: switch off what was switched on
-            for bm in self.maps:
-                self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
-            raise
-        self.active = True
+        if opts.home:
+            bringup.home(poller, self.maps, timeout, opts.home_timeout)
+        poller.exchange(timeout=timeout)
+        self._send_references(poller.readings.pos)
+        bringup.controllers_on(poller, self.maps, timeout, opts.bringup_timeout)
+        poller.exchange(timeout=timeout, currents=self.maps)
         self.cycle = 0
+        self.hold_pose = None
         self.io.reset_counts()  # the frame budget counts control cycles only
 
-    def read(self, state: State) -> None:
+    def _read(self, state: State) -> None:
         """Poll encoders, sensors, a few statuses and the due currents; fill the measured variables."""
-        poller = self._require_poller()
+        poller = self.poller
         opts = self.options
         if self.cycle > 0:
             self.io.end_cycle()
@@ -175,7 +183,7 @@ class HuboCanDriver(Driver):
         encoders = [bm for b in (0, 1) for bm in _due(self._on_bus[b], k, opts.encoder_divider[b])]
         poller.exchange(timeout=self.timeout, encoders=encoders, ft=_due(self.ft, k, opts.ft_divider),
                         imu=_due(self.imu, k, opts.imu_divider), currents=_due(self.maps, k, opts.current_divider),
-                        status=self._status_boards(k), running=self.active and not self.latched, velocity=True)
+                        status=self._status_boards(k), running=self.phase is Phase.ACTIVE, velocity=True)
         self.cycle += 1
         r = poller.readings
         state.assign("joint.*.pos", r.pos)
@@ -184,56 +192,40 @@ class HuboCanDriver(Driver):
         for pattern, values in r.sensors.items():
             state.assign(pattern, values)
 
-    def write(self, state: State) -> None:
-        """Send ``joint.*.cmd`` as references; after :meth:`safe_state` the safe-state pose instead.
-
-        Raises:
-            SafetyError: a command is NaN, infinite or outside its joint's limits;
-                nothing is sent.
-        """
-        poller = self._require_poller()
-        if self.latched:  # hold: the held pose; torque off: follow the limp joints (hubo-ach compliant mode)
-            pose = self.hold_pose if self.context.safe_mode == "hold" else poller.readings.pos
-            if pose is not None and np.all(np.isfinite(pose)):
-                self._send_references(pose)
-            return
-        cmd = state.view("joint.*.cmd")
-        bad = ~np.isfinite(cmd) | (cmd < self.lower - 1e-9) | (cmd > self.upper + 1e-9)
-        if bad.any():
-            joints = [f"{n}={v:g}" for n, v, b in zip(self.platform.joint_names, cmd, bad) if b]
-            raise SafetyError(f"hubo_can: joint.*.cmd not finite or outside the limits: {', '.join(joints)}; "
-                              "nothing was sent")
+    def _send_targets(self, cmd: np.ndarray) -> None:
+        """``joint.*.cmd`` as references to every board."""
         self._send_references(cmd)
 
-    def safe_state(self) -> None:
-        """``torque_off``: every controller off; ``hold``: the last measured pose. Never raises."""
-        if self.poller is None:
-            return
-        self.latched = True
-        try:
-            if self.context.safe_mode == "torque_off":
-                for bm in self.maps:
-                    self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
-                return
-            pos = self.poller.readings.pos
-            if self.hold_pose is None and np.all(np.isfinite(pos)):
-                self.hold_pose = np.clip(pos, self.lower, self.upper)
-            if self.hold_pose is not None:
-                for bm in self.maps:
-                    for frame in reference_frames(bm, self.hold_pose):
-                        self._send_quietly(bm.board.bus, frame)
-        except Exception as exc:
-            self.safe_state_error = f"{type(exc).__name__}: {exc}"
+    def _send_held(self) -> None:
+        """``hold``: the held pose; ``torque_off``: the measured pose of the limp joints (hubo-ach compliant mode)."""
+        pose = self.hold_pose if self.latched_mode == "hold" else self.poller.readings.pos
+        if pose is not None and np.all(np.isfinite(pose)):
+            self._send_references(pose)
 
-    def close(self) -> None:
+    def _hold(self) -> None:
+        """The last measured pose (within the limits) as reference to every board; controllers stay on."""
+        pos = self.poller.readings.pos
+        if self.hold_pose is None and np.all(np.isfinite(pos)):
+            self.hold_pose = np.clip(pos, self.lower, self.upper)
+        if self.hold_pose is not None:
+            for bm in self.maps:
+                for frame in reference_frames(bm, self.hold_pose):
+                    self._send_quietly(bm.board.bus, frame)
+
+    def _limp(self) -> None:
+        """Every controller off (a bus that fails does not stop the others)."""
+        for bm in self.maps:
+            self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
+
+    def _close(self) -> None:
         """Stop the bus threads and close both buses."""
         if self.io is not None:
-            self._final_metrics = self.metrics()
+            self._final_metrics = self._metrics()
             self.io.close()
             self.io = None
             self.poller = None
 
-    def metrics(self) -> dict[str, Any]:
+    def _metrics(self) -> dict[str, Any]:
         """Per-bus load and frame budget per control cycle, reply latency, timeouts, error frames."""
         if self.io is None:
             return self._final_metrics
@@ -253,28 +245,25 @@ class HuboCanDriver(Driver):
             "error_frames": io.error_frames,
             "unexpected_frames": io.unexpected,
             "torque_constant_n_m_per_a": self.options.torque_constant,
-            "safe_state_error": self.safe_state_error,
         }
 
     # -- helpers -------------------------------------------------------------------
 
-    def _require_poller(self) -> Poller:
-        if self.poller is None:
-            raise DriverError("hubo_can: used before configure() or after close()")
-        return self.poller
-
     def _send_quietly(self, bus: int, frame: Frame) -> None:
+        """Send during the e-stop: a failure is recorded and the next frame still goes out."""
         try:
             self.io.send(bus, frame, "safe_state")
         except DriverError as exc:
-            self.safe_state_error = str(exc)
+            self._note_safe_state_error(exc)
 
     def _send_references(self, rad: np.ndarray) -> None:
         for bm in self.maps:
             try:
                 frames = reference_frames(bm, rad)
             except ValueError as exc:
-                raise DriverError(f"hubo_can: reference for {bm.board.name} (joints {bm.joint_names}): {exc}") from exc
+                raise DriverError.setup(f"board {bm.board.name}", f"reference does not encode: {exc}",
+                                        ids=[bm.board.bno], joints=[j.joint for j, _ in bm.joints],
+                                        hint="the board table's gear ratios and encoder resolution") from exc
             for frame in frames:
                 self.io.send(bm.board.bus, frame, "reference")
 

@@ -8,7 +8,7 @@ from conductor_drivers.sim.mujoco_world import MujocoWorld
 from conductor_drivers.sim.sim_driver import SimDriver, SimOptions
 
 
-class MujocoDriver(SimDriver):
+class MujocoDriver(SimDriver[SimOptions]):
     """Virtual tier on MuJoCo: PD at physics rate on motor actuators, headless EGL camera.
 
     Options: :class:`~conductor_drivers.sim.sim_driver.SimOptions`.

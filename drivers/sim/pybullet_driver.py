@@ -22,7 +22,7 @@ class PybulletOptions(SimOptions):
     solver_iterations: int = field(default=50, metadata={"min": 5, "max": 500})
 
 
-class PybulletDriver(SimDriver):
+class PybulletDriver(SimDriver[PybulletOptions]):
     """Virtual tier on PyBullet: one DIRECT client, implicit joint servos, TinyRenderer camera."""
 
     name = "pybullet"

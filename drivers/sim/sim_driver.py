@@ -10,11 +10,11 @@ from __future__ import annotations
 import abc
 import time
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from conductor.driver import Driver, DriverContext
+from conductor.driver import Driver, DriverContext, Phase
 from conductor.errors import DriverError
 from conductor.platform import Platform
 from conductor.state import State, Variable
@@ -61,22 +61,24 @@ class SimOptions:
     camera_height: int = field(default=120, metadata={"min": 16, "max": 960})
 
 
-class SimDriver(Driver):
+SimOptionsT = TypeVar("SimOptionsT", bound=SimOptions)
+
+
+class SimDriver(Driver[SimOptionsT]):
     """Base of the MuJoCo and PyBullet drivers; a subclass builds its world.
 
     ``read()`` fills ``joint.*.pos/vel/tau``, every F/T and IMU sensor, and the
-    ``truth.*`` variables of :data:`TRUTH_VARIABLES`.
+    ``truth.*`` variables of :data:`TRUTH_VARIABLES`. After the e-stop latched,
+    ``write()`` sets no targets but simulated time still advances.
     """
 
     Options: ClassVar[type] = SimOptions
 
-    def __init__(self, platform: Platform, options: SimOptions, context: DriverContext):
+    def __init__(self, platform: Platform, options: SimOptionsT, context: DriverContext):
         super().__init__(platform, options, context)
         self.world: SimWorld | None = None
         self._sim_time = 0.0  # simulated time stepped by write() [s]
         self._wall_time = 0.0  # wall time spent stepping [s]
-        self._safe_state_error: str | None = None
-        self._latched = False  # set by safe_state(), cleared by activate()
 
     def extra_variables(self) -> list[Variable]:
         """The ``truth.*`` variables (units: m, rad, N)."""
@@ -86,29 +88,28 @@ class SimDriver(Driver):
         """Joint, F/T, IMU patterns and the ``truth.*`` variables."""
         return super().provides() + [v.name for v in TRUTH_VARIABLES]
 
-    def configure(self) -> None:
+    def _configure(self) -> None:
         """Build the simulated robot standing in the configured terrain; nothing moves."""
         world = self.context.world if self.context.world is not None else World()
         if not isinstance(world, World):
-            raise DriverError(f"{self.name}: context.world must be a conductor.world.World, got {type(world).__name__}")
+            raise DriverError.setup(self.name, f"context.world must be a conductor.world.World, "
+                                               f"got {type(world).__name__}")
         opts = self.options
         gains = default_gains(self.platform, opts.kp_scale, opts.kd_scale)
         try:
             self.world = self._make_world(world, gains)
         except (ValueError, KeyError, RuntimeError) as exc:
-            raise DriverError(f"{self.name}: cannot build platform {self.platform.name}: {exc}") from exc
+            raise DriverError.setup(self.name, f"platform {self.platform.name}: {exc}",
+                                    hint="the platform's URDF and driver.options (physics_rate, gains)") from exc
         self.world.set_torque_enabled(np.zeros(len(self.platform.joints), dtype=bool))
 
-    def activate(self) -> None:
+    def _activate(self) -> None:
         """Enable every joint's PD, holding the measured pose."""
-        world = self._require_world()
-        world.set_targets(world.joint_state()[0])
-        world.set_torque_enabled(np.ones(len(self.platform.joints), dtype=bool))
-        self._latched = False
+        self._hold()
 
-    def read(self, state: State) -> None:
+    def _read(self, state: State) -> None:
         """Fill joint, F/T, IMU and ``truth.*`` variables from the current physics step."""
-        world = self._require_world()
+        world = self.world
         q, v, tau = world.joint_state()
         state.assign("joint.*.pos", q)
         state.assign("joint.*.vel", v)
@@ -124,71 +125,54 @@ class SimDriver(Driver):
         for variable, value in zip(TRUTH_VARIABLES, values):
             state[variable.name] = value
 
-    def write(self, state: State) -> None:
-        """Send ``joint.*.cmd`` as PD targets and advance the world by one control period.
+    def _send_targets(self, cmd: np.ndarray) -> None:
+        """PD targets, then one control period of physics."""
+        self.world.set_targets(cmd)
+        self._advance()
 
-        After :meth:`safe_state` the commands are not even read (the e-stop
-        latches until :meth:`activate`) but simulated time still advances.
+    def _send_held(self) -> None:
+        """No targets: the latched PD holds (or the joints stay limp) while time advances."""
+        self._advance()
 
-        Raises:
-            SafetyError: a command is NaN/inf or outside its joint's limits
-                (:meth:`Driver.command`); nothing is sent and time does not advance.
-        """
-        world = self._require_world()
-        if not self._latched:
-            world.set_targets(self.command(state))
-        start = time.perf_counter()
-        world.advance(self.context.period)
-        self._wall_time += time.perf_counter() - start
-        self._sim_time = world.time
+    def _hold(self) -> None:
+        """PD on the last measured pose, every joint enabled."""
+        self.world.set_targets(self.world.joint_state()[0])
+        self.world.set_torque_enabled(np.ones(len(self.platform.joints), dtype=bool))
 
-    def safe_state(self) -> None:
-        """``hold``: PD on the last measured pose; ``torque_off``: every joint limp. Never raises.
+    def _limp(self) -> None:
+        """Every joint's PD off."""
+        self.world.set_torque_enabled(np.zeros(len(self.platform.joints), dtype=bool))
 
-        Latches: later :meth:`write` calls send no targets until :meth:`activate`.
-        """
-        if self.world is None or self._latched:
-            return
-        self._latched = True
-        try:
-            n = len(self.platform.joints)
-            if self.context.safe_mode == "torque_off":
-                self.world.set_torque_enabled(np.zeros(n, dtype=bool))
-            else:
-                self.world.set_targets(self.world.joint_state()[0])
-                self.world.set_torque_enabled(np.ones(n, dtype=bool))
-        except Exception as exc:
-            self._safe_state_error = f"{type(exc).__name__}: {exc}"
-
-    def close(self) -> None:
+    def _close(self) -> None:
         """Free the simulator."""
         if self.world is not None:
             self.world.close()
             self.world = None
 
+    def _advance(self) -> None:
+        start = time.perf_counter()
+        self.world.advance(self.context.period)
+        self._wall_time += time.perf_counter() - start
+        self._sim_time = self.world.time
+
     def camera_image(self, sensor: str) -> np.ndarray | None:
         """The head camera image at the configured size (RGB, H×W×3 uint8)."""
-        world = self._require_world()
+        self.require("camera_image()", Phase.CONFIGURED, Phase.ACTIVE, Phase.LATCHED)
         try:
-            return world.camera_image(sensor, self.options.camera_width, self.options.camera_height)
+            return self.world.camera_image(sensor, self.options.camera_width, self.options.camera_height)
         except (KeyError, ValueError, RuntimeError) as exc:
-            raise DriverError(f"{self.name}: camera {sensor!r}: {exc}") from exc
+            raise DriverError.setup(f"{self.name} camera {sensor!r}", str(exc),
+                                    hint="MUJOCO_GL=egl (headless) and the platform's camera sensors") from exc
 
-    def metrics(self) -> dict[str, Any]:
+    def _metrics(self) -> dict[str, Any]:
         """Simulated time, physics rate and the real-time factor of the stepping (also after close)."""
         return {
             "simulator": self.name,
             "physics_rate": self.options.physics_rate,
             "sim_time": self._sim_time,
             "real_time_factor": self._sim_time / self._wall_time if self._wall_time > 0 else None,
-            "safe_state_error": self._safe_state_error,
         }
 
     @abc.abstractmethod
     def _make_world(self, world: World, gains: JointGains) -> SimWorld:
         """Build the simulator for ``world`` with ``gains`` and the driver options."""
-
-    def _require_world(self) -> SimWorld:
-        if self.world is None:
-            raise DriverError(f"{self.name}: used before configure() or after close()")
-        return self.world

@@ -30,45 +30,51 @@ PLATFORM = Platform(
 )
 
 
-class KinematicDriver(Driver):
-    """Ideal hardware: measured position equals the last command."""
+@dataclass
+class KinematicOptions:
+    """Options of the ``toy_kinematic`` driver.
+
+    Attributes:
+        lag: first-order tracking factor per tick (1 = perfect).
+    """
+
+    lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+
+
+class KinematicDriver(Driver[KinematicOptions]):
+    """Ideal hardware: measured position equals the last command (the base class runs the lifecycle)."""
 
     name = "toy_kinematic"
+    Options = KinematicOptions
 
-    @dataclass
-    class Options:
-        """Options.
-
-        Attributes:
-            lag: first-order tracking factor per tick (1 = perfect).
-        """
-
-        lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
-
-    def configure(self) -> None:
+    def _configure(self) -> None:
         self.q = np.array(self.platform.home_pose())
         self.v = np.zeros_like(self.q)
         self.enabled = False
 
-    def activate(self) -> None:
+    def _activate(self) -> None:
         self.enabled = True
 
-    def read(self, state) -> None:
+    def _read(self, state) -> None:
         state.assign("joint.*.pos", self.q)
         state.assign("joint.*.vel", self.v)
         state.assign("joint.*.tau", np.zeros_like(self.q))
         state.assign("imu.pelvis.*", [1, 0, 0, 0, 0, 0, 0, 0, 0, 9.81])
 
-    def write(self, state) -> None:
+    def _send_targets(self, cmd) -> None:
         if self.enabled:
-            new = self.q + self.options.lag * (state.view("joint.*.cmd") - self.q)
+            new = self.q + self.options.lag * (cmd - self.q)
             self.v = (new - self.q) / self.context.period
             self.q = new
 
-    def safe_state(self) -> None:
-        self.enabled = False
+    def _hold(self) -> None:
+        self.v = np.zeros_like(self.q)
 
-    def close(self) -> None:
+    def _limp(self) -> None:
+        self.enabled = False
+        self.v = np.zeros_like(self.q)
+
+    def _close(self) -> None:
         self.enabled = False
 
 
