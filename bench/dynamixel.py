@@ -52,9 +52,9 @@ from pathlib import Path
 import numpy as np
 
 from conductor_drivers.dynamixel.bus import DynamixelBus
+from conductor_drivers.dynamixel.link import SerialLink, open_serial
 from conductor_drivers.dynamixel.models import RX28, XM430_W350
 from conductor_drivers.dynamixel.packets import BROADCAST_ID, Instruction
-from conductor_drivers.dynamixel.port import Port, open_serial
 from conductor_drivers.dynamixel.protocol import codec_for
 from conductor_drivers.dynamixel.timing import BusTiming, fine_timer_slack
 
@@ -66,7 +66,7 @@ SLICE = 20  # cycles a client runs before the next takes its turn
 
 def start_emulator(protocol: int) -> tuple[subprocess.Popen, str]:
     """The CLI emulator in a child process; returns it and its port path."""
-    code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from conductor_drivers.dynamixel.emulator.cli import main; sys.exit(main(sys.argv[1:]))"
     args = ["--protocol", str(protocol), "--ids", "1-22", "--baud", str(BAUD), "--return-delay-us", "0"]
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                             text=True)
@@ -131,7 +131,7 @@ def conductor_client(port_path: str, protocol: int):
     """A cycle on :class:`DynamixelBus`."""
     table = TABLES[protocol]
     goal, pos = table["goal_position"], table["present_position"]
-    bus = DynamixelBus(Port(open_serial(port_path, BAUD)), protocol, BusTiming(BAUD, latency=0.02))
+    bus = DynamixelBus(SerialLink(open_serial(port_path, BAUD)), protocol, BusTiming(BAUD, latency=0.02))
     goals = goal.encode_array(np.full(len(IDS), goal.default))
 
     def cycle():
@@ -139,7 +139,7 @@ def conductor_client(port_path: str, protocol: int):
         bus.read_block(pos.address, pos.size, IDS)
 
     cycle.failed = lambda: bus.stats.timeouts  # retried by the bus; one that fails for good ends the benchmark
-    return cycle, bus.port.serial.close
+    return cycle, bus.link.close
 
 
 def sdk_client(port_path: str, protocol: int):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 
-from driver_contract import DriverCase
+from driver_contract import DriverCase, Rig
 from dynamixel_cases import CASES as DYNAMIXEL_CASES
 from hubo_can_cases import CASES as HUBO_CAN_CASES
 
@@ -15,13 +15,14 @@ from conductor.world import World
 
 
 def sim_case(driver_name: str, platform_name: str) -> DriverCase:
-    """A simulator driver on flat ground."""
+    """A simulator driver on flat ground; the device side is the world's PD targets."""
 
     @contextlib.contextmanager
     def make(safe_mode: str):
         cls = registry.load("driver", driver_name)
         ctx = DriverContext(period=0.005, lockstep=True, world=World(), safe_mode=safe_mode)
-        yield cls(load_platform(platform_name), cls.Options(), ctx)
+        driver = cls(load_platform(platform_name), cls.Options(), ctx)
+        yield Rig(driver, lambda: driver.world.pd.targets.copy())
 
     return DriverCase(id=f"{driver_name}-{platform_name}", make=make)
 

@@ -1,8 +1,12 @@
 """The driver contract: one suite every driver must pass (simulators, Dynamixel, CAN).
 
 A :class:`DriverCase` knows how to build one driver against its simulator or
-emulated hardware; :mod:`tests.test_driver_contract` runs every check below on
-every case. The checks use only the :class:`conductor.driver.Driver` API.
+emulated hardware, with a view of the device from the far side of the wire
+(:class:`Rig`); :mod:`tests.test_driver_contract` runs every check below on
+every case. The checks drive the robot only through the
+:class:`conductor.driver.Driver` API and judge the safety path on the device
+side: what the simulator's PD, the emulated servos' goal registers or the
+emulated boards' references were last given.
 """
 
 from __future__ import annotations
@@ -15,10 +19,25 @@ import numpy as np
 import pytest
 
 from conductor.driver import Driver
-from conductor.errors import SafetyError
+from conductor.errors import DriverError, SafetyError
 from conductor.state import Schema, State
 
 G = 9.81
+
+
+@dataclass
+class Rig:
+    """A constructed driver and its device seen from the far side of the wire.
+
+    Attributes:
+        driver: not yet configured.
+        targets: the joint targets the device was last given [rad], platform
+            joint order (simulator PD targets, servo goal registers, board
+            references); valid once the driver is configured.
+    """
+
+    driver: Driver
+    targets: Callable[[], np.ndarray]
 
 
 @dataclass
@@ -27,14 +46,14 @@ class DriverCase:
 
     Attributes:
         id: pytest id, e.g. ``"mujoco-mini_hubo"``.
-        make: ``make(safe_mode) -> context manager yielding a constructed driver``
+        make: ``make(safe_mode) -> context manager yielding a`` :class:`Rig`
             (lockstep, control period 5 ms); the context tears down any emulator.
         probe_joint: a joint that can move 0.2 rad without upsetting balance.
         weight_tolerance: allowed relative error of the summed ankle F/T fz vs. m·g.
     """
 
     id: str
-    make: Callable[[str], contextlib.AbstractContextManager[Driver]]
+    make: Callable[[str], contextlib.AbstractContextManager[Rig]]
     probe_joint: str = "LSP"
     weight_tolerance: float = 0.15
 
@@ -42,7 +61,15 @@ class DriverCase:
 @contextlib.contextmanager
 def started(case: DriverCase, safe_mode: str = "hold") -> Iterator[tuple[Driver, State]]:
     """A configured, active driver and a state holding its first read."""
-    with case.make(safe_mode) as driver:
+    with started_rig(case, safe_mode) as (rig, state):
+        yield rig.driver, state
+
+
+@contextlib.contextmanager
+def started_rig(case: DriverCase, safe_mode: str = "hold") -> Iterator[tuple[Rig, State]]:
+    """:func:`started` with the device view."""
+    with case.make(safe_mode) as rig:
+        driver = rig.driver
         state = State(Schema.for_platform(driver.platform, driver.extra_variables()))
         state["time"] = 0.0
         try:
@@ -50,7 +77,7 @@ def started(case: DriverCase, safe_mode: str = "hold") -> Iterator[tuple[Driver,
             driver.activate()
             driver.read(state)
             state.assign("joint.*.cmd", np.clip(state.view("joint.*.pos"), *limits(driver)))
-            yield driver, state
+            yield rig, state
         finally:
             driver.safe_state()
             driver.close()
@@ -106,10 +133,20 @@ def check_write_tracks(case: DriverCase) -> None:
         assert state[f"joint.{case.probe_joint}.pos"] == pytest.approx(cmd[i], abs=0.05)
 
 
+def far_command(driver: Driver, state: State, distance: float = 0.3) -> np.ndarray:
+    """Every joint ``distance`` rad from its measured position, toward the farther limit (within the limits)."""
+    pos = state.view("joint.*.pos")
+    lower, upper = limits(driver)
+    toward = np.where(upper - pos >= pos - lower, 1.0, -1.0)
+    return np.clip(pos + toward * distance, lower, upper)
+
+
 def check_rejects_bad_commands(case: DriverCase) -> None:
-    with started(case) as (driver, state):
+    with started_rig(case) as (rig, state):
+        driver = rig.driver
         hold(driver, state, 0.2)
         before = state[f"joint.{case.probe_joint}.pos"]
+        sent = rig.targets()
         upper = driver.platform.joint(case.probe_joint).upper
         for bad in (float("nan"), float("inf"), upper + 0.5):
             state[f"joint.{case.probe_joint}.cmd"] = bad
@@ -117,6 +154,74 @@ def check_rejects_bad_commands(case: DriverCase) -> None:
                 driver.write(state)
         driver.read(state)
         assert state[f"joint.{case.probe_joint}.pos"] == pytest.approx(before, abs=0.02)
+        np.testing.assert_array_equal(rig.targets(), sent, err_msg="a refused command reached the device")
+
+
+@contextlib.contextmanager
+def latched_rig(case: DriverCase, safe_mode: str) -> Iterator[tuple[Rig, State]]:
+    """:func:`started_rig` after 0.2 s of ticks, an e-stop in ``safe_mode`` and one read."""
+    with started_rig(case, safe_mode) as (rig, state):
+        hold(rig.driver, state, 0.2)
+        rig.driver.safe_state()
+        rig.driver.read(state)
+        yield rig, state
+
+
+def check_latched_hold_sends_no_new_targets(case: DriverCase) -> None:
+    """After the latch: no command check raises (NaN, beyond the limits) and the device keeps the held targets."""
+    with latched_rig(case, "hold") as (rig, state):
+        driver = rig.driver
+        held = rig.targets()
+        cmd = far_command(driver, state)
+        cmd[driver.platform.joint_names.index(case.probe_joint)] = float("nan")
+        cmd[0] = driver.platform.joints[0].upper + 1.0
+        hold(driver, state, 0.25, cmd)  # must not raise: the latched e-stop does not read the command
+        np.testing.assert_allclose(rig.targets(), held, rtol=0, atol=1e-9,
+                                   err_msg="new targets reached the device after the latch")
+
+
+def check_latched_torque_off_sends_no_new_targets(case: DriverCase) -> None:
+    """After a ``torque_off`` latch: no command check raises, and the device's targets do not follow commands."""
+    with latched_rig(case, "torque_off") as (rig, state):
+        driver = rig.driver
+        cmd = far_command(driver, state)
+        probe = driver.platform.joint_names.index(case.probe_joint)
+        bad = (probe + 1) % len(cmd)
+        cmd[bad] = float("nan")
+        hold(driver, state, 0.25, cmd)  # must not raise
+        targets = rig.targets()
+        assert abs(targets[probe] - cmd[probe]) > 0.2, "the commanded target reached the device after the latch"
+        assert np.isfinite(targets[bad]), "a NaN command reached the device after the latch"
+
+
+def check_lifecycle_guard(case: DriverCase) -> None:
+    """Out-of-order calls raise a ``lifecycle`` DriverError naming the driver; the e-stop and close never raise."""
+    with case.make("hold") as rig:
+        driver = rig.driver
+        state = State(Schema.for_platform(driver.platform, driver.extra_variables()))
+        calls = {"read": lambda: driver.read(state), "write": lambda: driver.write(state),
+                 "activate": driver.activate}
+
+        def refused(names, when):
+            for name in names:
+                with pytest.raises(DriverError, match=rf"{name}\(\) used {when}") as info:
+                    calls[name]()
+                assert info.value.kind == "lifecycle" and info.value.device == driver.name, info.value.fault
+
+        state.assign("joint.*.cmd", driver.platform.home_pose())
+        refused(["read", "write", "activate"], r"before configure\(\)")
+        driver.safe_state()  # nothing to make safe, and no error
+        assert driver.metrics()["safe_state_error"] is None
+        try:
+            driver.configure()
+            refused(["write"], r"before activate\(\)")
+            calls["configure"] = driver.configure
+            refused(["configure"], "while configured")
+        finally:
+            driver.safe_state()
+            driver.close()
+        driver.close()  # idempotent
+        refused(["read", "write", "activate", "configure"], r"after close\(\)")
 
 
 def check_estop_hold_latches(case: DriverCase) -> None:
@@ -143,4 +248,5 @@ def check_estop_torque_off(case: DriverCase) -> None:
 
 
 CHECKS = [check_reads_fill_provided, check_units, check_write_tracks, check_rejects_bad_commands,
-          check_estop_hold_latches, check_estop_torque_off]
+          check_estop_hold_latches, check_estop_torque_off, check_latched_hold_sends_no_new_targets,
+          check_latched_torque_off_sends_no_new_targets, check_lifecycle_guard]

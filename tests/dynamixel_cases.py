@@ -4,17 +4,33 @@ from __future__ import annotations
 
 import contextlib
 
-from driver_contract import DriverCase
+import numpy as np
+from driver_contract import DriverCase, Rig
 
 from conductor.driver import DriverContext
 from conductor.runtime import load_platform
 from conductor.world import World
 from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
-from conductor_drivers.dynamixel.physics_setup import physics_emulator
+from conductor_drivers.dynamixel.emulator.physics_setup import physics_emulator
+from conductor_drivers.dynamixel.emulator.server import DynamixelEmulator
+
+
+def goal_targets(emu: DynamixelEmulator) -> np.ndarray:
+    """The joint angles [rad] the emulated servos' goal-position registers hold (the emulator's own joint map)."""
+    servo_map = emu.backend.map
+    q = np.empty(len(servo_map.index))
+    for servo_id, k in servo_map.index.items():
+        device = emu.device(servo_id)
+        angle = device.table["goal_position"].to_si(device.raw("goal_position"))
+        q[k] = servo_map.direction[k] * (angle - servo_map.offset[k])
+    return q
 
 
 def dynamixel_case(variant: str, model_wire_time: bool = False) -> DriverCase:
-    """Mini-Hubo's ``variant`` servo table on an emulated bus driving MuJoCo in lockstep (5 ms ticks)."""
+    """Mini-Hubo's ``variant`` servo table on an emulated bus driving MuJoCo in lockstep (5 ms ticks).
+
+    The device side is the emulated servos' goal-position registers.
+    """
 
     @contextlib.contextmanager
     def make(safe_mode: str):
@@ -24,7 +40,7 @@ def dynamixel_case(variant: str, model_wire_time: bool = False) -> DriverCase:
         try:
             ctx = DriverContext(period=0.005, lockstep=True, world=World(), safe_mode=safe_mode)
             options = DynamixelOptions(port=emu.port, variant=variant, latency_ms=50.0)
-            yield DynamixelDriver(load_platform("mini_hubo"), options, ctx)
+            yield Rig(DynamixelDriver(load_platform("mini_hubo"), options, ctx), lambda: goal_targets(emu))
         finally:
             emu.stop()
         assert not emu.failures, f"emulator failed: {emu.failures!r}"

@@ -1,7 +1,11 @@
 """Pytest fixtures for the Dynamixel emulator and bus.
 
-Registered for every test module by ``tests/conftest.py`` (``pytest_plugins``). Every
-emulator is stopped at teardown and must not have failed on any packet.
+Two routes to an emulated chain: the pty server (``emulator``, ``bus_for``,
+``physics_chain``: integration, real wire timing) and the in-memory link on a fake
+clock (``chain_bus``: deterministic unit tests of retries, resync and fault paths,
+no pty, thread or sleep). Registered for every test module by ``tests/conftest.py``
+(``pytest_plugins``). Every pty emulator is stopped at teardown and must not have
+failed on any packet.
 """
 
 from __future__ import annotations
@@ -10,15 +14,26 @@ from collections.abc import Callable
 
 import pytest
 
-from conductor_drivers.dynamixel.backends import ServoBackend
 from conductor_drivers.dynamixel.bus import DynamixelBus
-from conductor_drivers.dynamixel.emulator import DynamixelEmulator, EmulatorConfig
-from conductor_drivers.dynamixel.physics_setup import physics_emulator
-from conductor_drivers.dynamixel.port import Port, open_serial
+from conductor_drivers.dynamixel.emulator.backend import ServoJoints
+from conductor_drivers.dynamixel.emulator.chain import EmulatorConfig, ServoChain
+from conductor_drivers.dynamixel.emulator.link import ChainLink
+from conductor_drivers.dynamixel.emulator.physics_setup import physics_emulator
+from conductor_drivers.dynamixel.emulator.server import DynamixelEmulator
+from conductor_drivers.dynamixel.link import ByteLink, SerialLink, open_serial
 from conductor_drivers.dynamixel.timing import BusTiming
+from conductor_drivers.emulation.clock import FakeClock
 
 #: Allowance per transaction in tests: the machine is shared, threads get descheduled.
 TEST_LATENCY = 0.05
+#: Allowance per transaction on the fake clock, where time passes only as modeled: a real adapter's.
+FAKE_LATENCY = 0.002
+
+
+def bus_on(link: ByteLink, config: EmulatorConfig, retries: int, latency: float, **bus) -> DynamixelBus:
+    """A bus on ``link`` timed for the chain ``config`` describes."""
+    timing = BusTiming(config.baud, return_delay=config.return_delay_us * 1e-6, latency=latency)
+    return DynamixelBus(link, config.protocol, timing, retries=retries, **bus)
 
 
 def _started_emulators(build: Callable[..., DynamixelEmulator]):
@@ -42,7 +57,7 @@ def _started_emulators(build: Callable[..., DynamixelEmulator]):
 def emulator() -> Callable[..., DynamixelEmulator]:
     """Factory: ``emulator(protocol=2, ids=(1, 2), backend=..., **config)`` → a started emulator."""
 
-    def build(backend: ServoBackend | None = None, **config) -> DynamixelEmulator:
+    def build(backend: ServoJoints | None = None, **config) -> DynamixelEmulator:
         return DynamixelEmulator(EmulatorConfig(**config), backend=backend)
 
     yield from _started_emulators(build)
@@ -54,11 +69,9 @@ def bus_for() -> Callable[..., DynamixelBus]:
     opened = []
 
     def make(emu: DynamixelEmulator, retries: int = 2, latency: float = TEST_LATENCY, **bus) -> DynamixelBus:
-        cfg = emu.config
-        ser = open_serial(emu.port, cfg.baud)
+        ser = open_serial(emu.port, emu.config.baud)
         opened.append(ser)
-        timing = BusTiming(cfg.baud, return_delay=cfg.return_delay_us * 1e-6, latency=latency)
-        return DynamixelBus(Port(ser), cfg.protocol, timing, retries=retries, **bus)
+        return bus_on(SerialLink(ser), emu.config, retries, latency, **bus)
 
     yield make
     for ser in opened:
@@ -74,3 +87,18 @@ def physics_chain():
                                 model_wire_time=False, **kw)
 
     yield from _started_emulators(build)
+
+
+@pytest.fixture
+def chain_bus() -> Callable[..., DynamixelBus]:
+    """Factory: ``chain_bus(retries=2, latency=FAKE_LATENCY, backend=None, clock=None, **config)`` → a bus
+    on an in-memory chain (:class:`ChainLink` on a :class:`FakeClock`); the chain is ``bus.link.chain``."""
+
+    def make(retries: int = 2, latency: float = FAKE_LATENCY, backend: ServoJoints | None = None,
+             clock: FakeClock | None = None, **config) -> DynamixelBus:
+        cfg = EmulatorConfig(**config)
+        clock = clock or FakeClock()
+        link = ChainLink(ServoChain.from_config(cfg, backend, now=clock.now()), clock)
+        return bus_on(link, cfg, retries, latency)
+
+    return make

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from conductor_drivers.dynamixel.bus import DynamixelBus
+from conductor_drivers.dynamixel.link import SerialLink, open_serial
 from conductor_drivers.dynamixel.models import RX28
-from conductor_drivers.dynamixel.port import Port, open_serial
 from conductor_drivers.dynamixel.timing import BusTiming
 
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "dynamixel.py"
@@ -38,14 +38,14 @@ def test_c_chain_answers_reads_no_sooner_than_the_wire(tmp_path):
     assert binary is not None, "pty_floor.c did not compile"
     proc, port = bench.start_c_chain(binary)
     try:
-        bus = DynamixelBus(Port(open_serial(port, bench.BAUD)), 1, BusTiming(bench.BAUD, latency=0.05))
+        bus = DynamixelBus(SerialLink(open_serial(port, bench.BAUD)), 1, BusTiming(bench.BAUD, latency=0.05))
         goal, pos = RX28["goal_position"], RX28["present_position"]
         cycles, start = 20, time.perf_counter()
         for _ in range(cycles):
             bus.sync_write(goal.address, goal.size, bench.IDS, goal.encode_array(np.full(len(bench.IDS), 512)))
             block = bus.read_block(pos.address, pos.size, bench.IDS)
         elapsed = (time.perf_counter() - start) / cycles
-        bus.port.serial.close()
+        bus.link.close()
     finally:
         proc.terminate()
         proc.wait(timeout=10)

@@ -1,4 +1,9 @@
-"""DynamixelBus against the pty emulator: every instruction, both protocols, wire timing."""
+"""DynamixelBus against the emulator: every instruction, both protocols, wire timing.
+
+Most tests run on the pty (integration: pyserial, the emulator thread, real
+wire time); the ones that wait for the servos to move run on the in-memory
+chain, where waiting is advancing the fake clock.
+"""
 
 from __future__ import annotations
 
@@ -25,18 +30,17 @@ def test_scan_finds_exactly_the_chain(emulator, bus_for, protocol):
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_write_goal_then_read_present_registers(emulator, bus_for, protocol):
+def test_write_goal_then_read_present_registers(chain_bus, protocol):
     table = TABLES[protocol]
-    emu = emulator(protocol=protocol, ids=(3,))
-    bus = bus_for(emu)
+    bus = chain_bus(protocol=protocol, ids=(3,))
     goal = table["goal_position"]
     bus.write(3, table["torque_enable"].address, b"\x01")
     bus.write(3, goal.address, goal.encode(goal.from_si(goal.to_si(goal.default) + 0.5)))
-    time.sleep(0.5)
+    bus.link.sleep(0.5)
     position = table["present_position"]
     measured = position.to_si(position.decode(bus.read(3, position.address, position.size)))
     assert measured == pytest.approx(goal.to_si(goal.default) + 0.5, abs=2 * position.scale)
-    assert emu.device(3).state.torque_enabled
+    assert bus.link.chain.by_id[3].state.torque_enabled
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
@@ -53,15 +57,14 @@ def test_reg_write_waits_for_action(emulator, bus_for, protocol):
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_sync_write_and_block_read_22_servos(emulator, bus_for, protocol):
+def test_sync_write_and_block_read_22_servos(chain_bus, protocol):
     table = TABLES[protocol]
-    emu = emulator(protocol=protocol, ids=IDS)
-    bus = bus_for(emu)
+    bus = chain_bus(protocol=protocol, ids=IDS)
     goal, position = table["goal_position"], table["present_position"]
     bus.sync_write(table["torque_enable"].address, 1, IDS, bytes([1] * len(IDS)))
     targets = goal.default + 10 * (np.arange(len(IDS)) - 11)
     bus.sync_write(goal.address, goal.size, IDS, goal.encode_array(targets))
-    time.sleep(0.3)
+    bus.link.sleep(0.3)
     block = bus.read_block(position.address, position.size, IDS)
     assert np.array_equal(position.decode_array(block), targets)
 
@@ -105,8 +108,9 @@ def test_protocol1_has_no_sync_read_and_rx28_ignores_bulk_read(emulator, bus_for
     bus = bus_for(emu, retries=0)
     with pytest.raises(ValueError, match="SYNC_READ"):
         bus.sync_read(36, 2, [1])
-    with pytest.raises(NoReplyError, match="servo 1: no status reply to BULK_READ"):
+    with pytest.raises(NoReplyError, match="servo 1: no reply to BULK_READ") as info:
         bus.bulk_read([(1, 36, 2)])
+    assert (info.value.kind, info.value.ids) == ("no_reply", (1,))
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
@@ -116,7 +120,7 @@ def test_out_of_range_write_is_rejected_by_name(emulator, bus_for, protocol):
     bus = bus_for(emu)
     with pytest.raises(ServoStatusError, match="servo 4: .*RANGE") as info:
         bus.write(4, table["status_return_level"].address, b"\x07")
-    assert info.value.servo_ids == (4,) and not info.value.status.alarm
+    assert info.value.ids == (4,) and info.value.kind == "status" and not info.value.status.alarm
     limit = table["cw_angle_limit"] if protocol == 1 else table["max_position_limit"]
     bus.write(4, limit.address, limit.encode(400 if protocol == 1 else 3000))
     expected = "ANGLE_LIMIT" if protocol == 1 else "DATA_LIMIT"
@@ -145,7 +149,7 @@ def test_status_return_level_silences_writes_then_reads(emulator, bus_for, proto
     bus.write(1, table["led"].address, b"\x01")  # no reply expected, none waited for
     assert bus.read(1, table["led"].address, 1) == b"\x01"
     bus.status_return_level = 2
-    with pytest.raises(NoReplyError, match="servo 1: no status reply to WRITE"):
+    with pytest.raises(NoReplyError, match="servo 1: no reply to WRITE"):
         bus.write(1, table["led"].address, b"\x00")
 
 

@@ -6,7 +6,6 @@ Each run is the real core runtime (``conductor.runtime.run``) on a config from
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ def test_stand_runs_on_the_dynamixel_configs(physics_chain, tmp_path, variant):
     result = run_stand(emu, tmp_path, variant)
     assert result.ok, result.message
     platform = load_platform("mini_hubo")
-    truth = emu.backend.world.truth()
+    truth = emu.backend.physics.truth()
     assert truth.base_position[2] > 0.9 * platform.home_base_height  # still standing
     log = pd.read_parquet(tmp_path / "out" / "log")
     assert len(log) == result.summary["rows_recorded"] == 200
@@ -54,7 +53,7 @@ def test_servo_going_silent_mid_run_stops_named_and_safe(physics_chain, tmp_path
     emu.faults.silence_after(10, packets=150)  # LKN: configure and activate take a few, then ~1 per tick
     result = run_stand(emu, tmp_path, duration=5.0, safe_mode=safe_mode)
     assert result.summary["outcome"] == "driver_fault"
-    assert "joint LKN (servo 10)" in result.message and "no status reply" in result.message
+    assert "servo 10 (joint LKN): no reply to" in result.message
     log = pd.read_parquet(tmp_path / "out" / "log")
     assert 50 < len(log) == result.summary["rows_recorded"] < 500
     assert np.isfinite(log["joint.LKN.pos"].to_numpy()).all()
@@ -71,7 +70,8 @@ def test_servo_missing_at_start_fails_configure_naming_it(physics_chain, tmp_pat
     emu.faults.remove(3)
     result = run_stand(emu, tmp_path)
     assert result.summary["outcome"] == "driver_fault"
-    assert "no reply from joint RKN (servo 3)" in result.message
+    assert "servo 3 (joint RKN): no reply to PING" in result.message
+    assert "conductor emulate dynamixel --physics mujoco --platform mini_hubo --variant rx28" in result.message
     assert result.summary["rows_recorded"] == 0
     assert not any(emu.device(i).state.torque_enabled for i in range(1, 23))  # nothing was powered
 
@@ -79,15 +79,11 @@ def test_servo_missing_at_start_fails_configure_naming_it(physics_chain, tmp_pat
 @pytest.mark.parametrize("alarm", ["overload", "overheating"])
 def test_alarm_mid_run_is_a_named_driver_fault(physics_chain, tmp_path, alarm):
     emu = physics_chain("xm430")
-    timer = threading.Timer(0.3, emu.faults.set_alarms, args=(9, alarm))
-    timer.start()
-    try:
-        result = run_stand(emu, tmp_path, "xm430", duration=20.0)
-    finally:
-        timer.cancel()
+    emu.faults.set_alarms(9, alarm, after=150)  # LHP: bring-up takes a few instructions, then 2 per tick
+    result = run_stand(emu, tmp_path, "xm430", duration=20.0)
     assert result.summary["outcome"] == "driver_fault"
-    assert "joint LHP (servo 9)" in result.message and "ALERT" in result.message
-    assert result.summary["rows_recorded"] > 0
+    assert "servo 9 (joint LHP): reports ALERT" in result.message
+    assert 50 < result.summary["rows_recorded"] < 100
     assert not emu.device(9).state.torque_enabled  # the servo's own shutdown
     assert emu.device(8).state.torque_enabled  # the others hold
 

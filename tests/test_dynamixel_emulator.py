@@ -13,15 +13,15 @@ import pytest
 from dynamixel_fixtures import TEST_LATENCY
 
 from conductor_drivers.dynamixel.bus import DynamixelBus
-from conductor_drivers.dynamixel.emulator_cli import parse_ids, parse_nodes
+from conductor_drivers.dynamixel.emulator.cli import parse_ids, parse_nodes
+from conductor_drivers.dynamixel.emulator.physics_setup import physics_emulator
+from conductor_drivers.dynamixel.link import SerialLink, open_serial
 from conductor_drivers.dynamixel.models import RX28, XM430_W350
-from conductor_drivers.dynamixel.physics_setup import physics_emulator
-from conductor_drivers.dynamixel.port import Port, open_serial
 from conductor_drivers.dynamixel.timing import BusTiming
 
 
 def start_cli(*args: str) -> tuple[subprocess.Popen, str]:
-    code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from conductor_drivers.dynamixel.emulator.cli import main; sys.exit(main(sys.argv[1:]))"
     proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     port = proc.stdout.readline().strip()
@@ -39,7 +39,7 @@ def test_cli_prints_a_port_that_answers_and_stops_on_sigint(args, protocol, mode
         assert port.startswith("/dev/pts/"), proc.stderr.read() if proc.poll() is not None else port
         ser = open_serial(port, 1_000_000)
         try:
-            bus = DynamixelBus(Port(ser), protocol, BusTiming(1_000_000, latency=TEST_LATENCY))
+            bus = DynamixelBus(SerialLink(ser), protocol, BusTiming(1_000_000, latency=TEST_LATENCY))
             assert bus.ping(1) == model
         finally:
             ser.close()
@@ -49,7 +49,7 @@ def test_cli_prints_a_port_that_answers_and_stops_on_sigint(args, protocol, mode
 
 
 def test_cli_rejects_bad_arguments():
-    proc = subprocess.run([sys.executable, "-c", "import sys; from conductor_drivers.dynamixel.emulator_cli import "
+    proc = subprocess.run([sys.executable, "-c", "import sys; from conductor_drivers.dynamixel.emulator.cli import "
                            "main; sys.exit(main(['--ids', 'x-y']))"], capture_output=True, text=True)
     assert proc.returncode == 2 and "--ids" in proc.stderr
     assert parse_ids("1-3,7") == (1, 2, 3, 7) and parse_nodes("100:ft,102:imu") == {100: "ft", 102: "imu"}
@@ -59,9 +59,9 @@ def test_lockstep_physics_advances_one_period_per_goal_sync_write():
     emu = physics_emulator("mujoco", "mini_hubo", lockstep=True, rate=200.0, model_wire_time=False)
     with emu:
         ser = open_serial(emu.port, 1_000_000)
-        bus = DynamixelBus(Port(ser), 1, BusTiming(1_000_000, latency=TEST_LATENCY))
+        bus = DynamixelBus(SerialLink(ser), 1, BusTiming(1_000_000, latency=TEST_LATENCY))
         ids = list(range(1, 23))
-        start = emu.backend.world.time
+        start = emu.backend.physics.time
         goal = RX28["goal_position"]
         held = bus.read_block(goal.address, 2, ids)
         bus.sync_write(RX28["torque_enable"].address, 1, ids, bytes([1] * 22))  # not a tick
@@ -70,30 +70,31 @@ def test_lockstep_physics_advances_one_period_per_goal_sync_write():
         bus.read(1, 36, 2)  # the emulator has served every write before answering
         ser.close()
         assert emu.backend.ticks == 40
-        assert emu.backend.world.time - start == pytest.approx(40 * 0.005, abs=1e-6)
+        assert emu.backend.physics.time - start == pytest.approx(40 * 0.005, abs=1e-6)
         assert not emu.failures
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
-def test_torque_off_is_limp_and_torque_on_tracks_with_rate_limit(emulator, bus_for, protocol):
+def test_torque_off_is_limp_and_torque_on_tracks_with_rate_limit(chain_bus, protocol):
     table = {1: RX28, 2: XM430_W350}[protocol]
-    emu = emulator(protocol=protocol, ids=(1,))
-    bus = bus_for(emu)
+    bus = chain_bus(protocol=protocol, ids=(1,))
+    servo, link = bus.link.chain.by_id[1].state, bus.link
     goal = table["goal_position"]
-    target = goal.to_si(goal.default) + 1.0
+    start_angle = goal.to_si(goal.default)
+    target = start_angle + 1.0
     bus.write(1, goal.address, goal.encode(goal.from_si(target)))
-    time.sleep(0.1)
-    bus.read(1, table["present_position"].address, 4 if protocol == 2 else 2)
-    assert emu.device(1).state.position == pytest.approx(goal.to_si(goal.default))  # torque off: stays
-    start = time.perf_counter()
+    link.sleep(0.1)
+    bus.read(1, table["present_position"].address, 2)
+    assert servo.position == pytest.approx(start_angle)  # torque off: stays
+    start = link.now()
     bus.write(1, table["torque_enable"].address, b"\x01")
-    time.sleep(0.05)
+    link.sleep(0.05)
     bus.read(1, table["present_position"].address, 2)
-    moved = emu.device(1).state.position - goal.to_si(goal.default)
-    assert 0 < moved <= 6.3 * (time.perf_counter() - start) + 1e-6  # no faster than the no-load speed
-    time.sleep(0.4)
+    moved = servo.position - start_angle
+    assert 0.9 * 6.3 * 0.05 < moved <= 6.3 * (link.now() - start) + 1e-9  # at the no-load speed, never faster
+    link.sleep(0.4)
     bus.read(1, table["present_position"].address, 2)
-    assert emu.device(1).state.position == pytest.approx(target, abs=goal.scale)
+    assert servo.position == pytest.approx(target, abs=goal.scale)
 
 
 def test_reboot_clears_ram_and_keeps_eeprom(emulator, bus_for):
@@ -110,7 +111,7 @@ def test_emulator_keeps_serving_after_the_client_closes(emulator, bus_for):
     emu = emulator(protocol=1, ids=(1,))
     first = bus_for(emu)
     assert first.ping(1) == 28
-    first.port.serial.close()
+    first.link.close()
     assert bus_for(emu).ping(1) == 28
     assert os.path.exists(emu.port)
     assert np.isfinite(emu.device(1).state.position)
@@ -121,9 +122,9 @@ def test_a_client_that_never_reads_cannot_wedge_the_emulator(emulator, bus_for):
     bus = bus_for(emu)
     frame = bus.codec.encode(1, 0x02, bytes((0, 40)))  # READ 40 bytes: ~46 bytes back each
     for _ in range(2000):  # ~90 KB of replies, far beyond the pty buffer
-        bus.port.write(frame)
+        bus.link.write(frame)
     deadline = time.monotonic() + 10
     while emu.packets < 2000 and time.monotonic() < deadline:
         time.sleep(0.05)
-    bus.port.discard_input()
+    bus.link.discard_input()
     assert emu.packets == 2000 and bus.ping(1) == 28

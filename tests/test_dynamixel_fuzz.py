@@ -13,6 +13,7 @@ from conductor_drivers.dynamixel import protocol2 as p2
 from conductor_drivers.dynamixel.bus import DynamixelBus
 from conductor_drivers.dynamixel.errors import DynamixelError
 from conductor_drivers.dynamixel.timing import BusTiming
+from conductor_drivers.emulation.clock import FakeClock
 
 MODULES = {1: p1, 2: p2}
 FUZZ = settings(max_examples=300, deadline=None)
@@ -115,19 +116,20 @@ def test_decoded_packets_encode_back_to_the_same_bytes(protocol, device_id, inst
     assert module.encode_packet(reply) == status
 
 
-class ScriptedPort:
-    """A port whose replies are a fixed byte string, handed out in chunks, then nothing."""
+class ScriptedLink:
+    """A byte link whose replies are a fixed byte string, handed out in chunks, then nothing, on a fake clock."""
 
     def __init__(self, replies: bytes, chunk: int):
         self.replies = replies
         self.chunk = max(chunk, 1)
+        self.clock = FakeClock()
 
     def write(self, data: bytes) -> None:
         pass
 
     def read(self, size: int, deadline: float) -> bytes:
         if not self.replies:
-            time.sleep(max(0.0, min(deadline - time.perf_counter(), 0.001)))
+            self.clock.advance_to(deadline)
             return b""
         out, self.replies = self.replies[: min(size, self.chunk)], self.replies[min(size, self.chunk) :]
         return out
@@ -135,11 +137,21 @@ class ScriptedPort:
     def discard_input(self) -> None:
         self.replies = b""
 
+    def now(self) -> float:
+        return self.clock.now()
+
+    def sleep(self, seconds: float) -> None:
+        self.clock.sleep(seconds)
+
+    def close(self) -> None:
+        pass
+
 
 @settings(max_examples=150, deadline=None)
 @given(protocol=st.sampled_from([1, 2]), junk=st.binary(max_size=600), chunk=st.integers(1, 64))
 def test_bus_on_garbage_returns_or_raises_a_bus_error_in_bounded_time(protocol, junk, chunk):
-    bus = DynamixelBus(ScriptedPort(junk, chunk), protocol, BusTiming(1_000_000, latency=0.002), retries=1)
+    link = ScriptedLink(junk, chunk)
+    bus = DynamixelBus(link, protocol, BusTiming(1_000_000, latency=0.002), retries=1)
     start = time.perf_counter()
     try:
         if protocol == 2:
@@ -148,15 +160,16 @@ def test_bus_on_garbage_returns_or_raises_a_bus_error_in_bounded_time(protocol, 
             bus.read(1, 36, 2)
             bus.read_block(36, 2, [1, 2, 3])  # pipelined READs
     except DynamixelError as exc:
-        assert exc.servo_ids
-    assert time.perf_counter() - start < 1.0
+        assert exc.servo_ids and exc.kind in ("no_reply", "corrupt_reply", "status")
+    assert time.perf_counter() - start < 1.0  # never hangs
+    assert link.now() < 0.1  # and waits only the bounded timeouts: a few 2-3 ms per attempt, on the fake clock
 
 
 @pytest.mark.parametrize("protocol", [1, 2])
 def test_bus_finds_the_reply_behind_garbage(protocol):
     module = MODULES[protocol]
     reply = module.encode_status(1, 0, b"\x34\x12")
-    bus = DynamixelBus(ScriptedPort(b"\x00\xff\x01" + reply, 3), protocol, BusTiming(1_000_000, latency=0.01))
+    bus = DynamixelBus(ScriptedLink(b"\x00\xff\x01" + reply, 3), protocol, BusTiming(1_000_000, latency=0.01))
     assert bus.read(1, 36, 2) == b"\x34\x12"
 
 
@@ -165,6 +178,6 @@ def test_pipelined_reads_find_each_reply_behind_garbage():
     module = MODULES[1]
     replies = [module.encode_status(i, 0, bytes((i, 0x10 + i))) for i in (1, 2, 3)]
     stream = b"\x00\xff\x01" + replies[0] + replies[1] + b"\x13\x37\xff" + replies[2]
-    bus = DynamixelBus(ScriptedPort(stream, 5), 1, BusTiming(1_000_000, latency=0.01), retries=0)
+    bus = DynamixelBus(ScriptedLink(stream, 5), 1, BusTiming(1_000_000, latency=0.01), retries=0)
     block = bus.read_block(36, 2, [1, 2, 3])
     assert block.tolist() == [[1, 0x11], [2, 0x12], [3, 0x13]]

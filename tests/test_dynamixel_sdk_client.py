@@ -29,7 +29,7 @@ def emulator():
     procs = []
 
     def start(*args: str) -> str:
-        code = "import sys; from conductor_drivers.dynamixel.emulator_cli import main; sys.exit(main(sys.argv[1:]))"
+        code = "import sys; from conductor_drivers.dynamixel.emulator.cli import main; sys.exit(main(sys.argv[1:]))"
         proc = subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.PIPE, text=True)
         procs.append(proc)
         port = proc.stdout.readline().strip()

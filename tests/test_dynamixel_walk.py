@@ -36,4 +36,4 @@ def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_pat
     assert m["com_error_rms_m"] <= max(0.005, 1.5 * v["com_error_rms_m"])
     assert m["zmp_inside_pct"] >= v["zmp_inside_pct"] - 1.0
     assert abs(m["distance_m"] - m["planned_distance_m"]) < 0.1 * m["planned_distance_m"]
-    assert emu.backend.world.truth().base_position[0] > 0.8 * m["planned_distance_m"]  # it really walked
+    assert emu.backend.physics.truth().base_position[0] > 0.8 * m["planned_distance_m"]  # it really walked

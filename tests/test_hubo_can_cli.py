@@ -11,7 +11,7 @@ from conductor.errors import DriverError
 from conductor.runtime import load_platform
 from conductor.state import Schema, State
 from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
-from conductor_drivers.hubo_can.emulator_cli import main
+from conductor_drivers.hubo_can.emulator.cli import main
 
 
 def start_driver(urls, platform_name="drc_hubo"):
@@ -30,10 +30,12 @@ def test_scheduled_fault_reaches_the_driver():
     with emulator_process("drc_hubo", "--fault", "status:JMC1:0:jam@30") as (urls, _):
         driver, state = start_driver(urls)
         try:
-            with pytest.raises(DriverError, match=r"JMC1 .* reports JAM: joint RHP"):
+            with pytest.raises(DriverError, match="reports JAM") as info:
                 for _ in range(100):
                     driver.write(state)
                     driver.read(state)
+            fault = info.value
+            assert (fault.kind, fault.device, fault.joints) == ("status", "board JMC1 on bus 0", ("RHP",))
             assert 30 <= driver.cycle <= 30 + 9 + 2
         finally:
             driver.safe_state()

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import contextlib
 import math
 
 import numpy as np
 import pytest
-from hubo_can_fixtures import RawClient, emulator_process, running_emulator, settle
+from hubo_can_fixtures import RawClient, driven, emulator_process, running_emulator, settle
 
 from conductor.driver import DriverContext
 from conductor.errors import ConfigError, DriverError
@@ -15,33 +14,13 @@ from conductor.rotations import quat_to_matrix, rpy_from_quat
 from conductor.runtime import load_platform
 from conductor.state import Schema, State
 from conductor.typed import from_data
+from conductor_drivers.emulation.backend import FirstOrderJoints
 from conductor_drivers.hubo_can import commands
 from conductor_drivers.hubo_can.busload import frame_bits
 from conductor_drivers.hubo_can.driver import HuboCanDriver, HuboCanOptions
-from conductor_drivers.hubo_can.emu_backend import FirstOrderBackend
-from conductor_drivers.hubo_can.faults import Fault
+from conductor_drivers.hubo_can.emulator.faults import Fault
 
 PERIOD = 0.005
-
-
-@contextlib.contextmanager
-def driven(platform_name="drc_hubo", safe_mode="torque_off", backend=None, activate=True, **options):
-    """A configured (and active) driver on a fresh emulator, and its first-read state."""
-    with running_emulator(platform_name, backend=backend(platform_name) if backend else None) as robot:
-        opts = HuboCanOptions(interface="virtual", channels=robot.channels, **options)
-        driver = HuboCanDriver(robot.platform, opts, DriverContext(PERIOD, True, safe_mode=safe_mode))
-        state = State(Schema.for_platform(robot.platform))
-        state["time"] = 0.0
-        try:
-            driver.configure()
-            if activate:
-                driver.activate()
-                driver.read(state)
-                state.assign("joint.*.cmd", state.view("joint.*.pos"))
-            yield driver, state, robot
-        finally:
-            driver.safe_state()
-            driver.close()
 
 
 def cycles(driver, state, n):
@@ -52,14 +31,14 @@ def cycles(driver, state, n):
 
 def test_bring_up():
     with driven(activate=False) as (driver, state, robot):
-        assert not any(b.running for b in robot.emulator.boards.values())
+        assert not any(b.running for b in robot.emulator.boards.motors.values())
         start = robot.emulator.joint_state()[0].copy()
         driver.activate()
-        boards = robot.emulator.boards.values()
+        boards = robot.emulator.boards.motors.values()
         assert all(b.running for b in boards)
         assert all(s.homed for b in boards if b.board.kind == "2ch" for s, j in zip(b.status, b.channels) if j)
         # the controllers were switched on holding the measured pose
-        np.testing.assert_allclose(robot.emulator.joints.targets, start, atol=1e-4)
+        np.testing.assert_allclose(robot.emulator.boards.joints.targets, start, atol=1e-4)
 
 
 def test_configure_names_the_board_that_does_not_answer():
@@ -68,8 +47,12 @@ def test_configure_names_the_board_that_does_not_answer():
         driver = HuboCanDriver(robot.platform, HuboCanOptions(interface="virtual", channels=robot.channels,
                                                                bringup_timeout=0.2), DriverContext(PERIOD, True))
         try:
-            with pytest.raises(DriverError, match=r"initialize .* JMC5 \(bus 0, joints LHP\)"):
+            with pytest.raises(DriverError, match="no answer to initialize") as info:
                 driver.configure()
+            fault = info.value
+            assert (fault.kind, fault.device, fault.ids, fault.joints) == (
+                "device_missing", "board JMC5 on bus 0", (5,), ("LHP",))
+            assert "conductor emulate hubo-can --platform drc_hubo" in fault.hint
         finally:
             driver.close()
 
@@ -80,8 +63,10 @@ def test_homing_timeout_names_boards():
         driver = HuboCanDriver(robot.platform, opts, DriverContext(PERIOD, True))
         try:
             driver.configure()
-            with pytest.raises(DriverError, match=r"homing did not finish within 0.1 s on JMC0 \(joints RHY RHR\)"):
+            with pytest.raises(DriverError, match=r"homing did not finish within 0.1 s") as info:
                 driver.activate()
+            assert info.value.kind == "bringup" and "JMC0 on bus 0" in info.value.device
+            assert {"RHY", "RHR"} <= set(info.value.joints)
         finally:
             driver.close()
 
@@ -97,7 +82,7 @@ def test_commands_reach_the_boards_in_counts():
         for name in ("RKN", "LHR", "LWR", "WST"):
             joint = robot.table.joint(name)
             i = names.index(name)
-            assert robot.emulator.joints.targets[i] == joint.to_rad(joint.to_counts(cmd[i]))
+            assert robot.emulator.boards.joints.targets[i] == joint.to_rad(joint.to_counts(cmd[i]))
             assert state[f"joint.{name}.pos"] == pytest.approx(cmd[i], abs=2e-3)  # first-order lag after 0.3 s
             q = robot.emulator.joint_state()[0][i]
             assert state[f"joint.{name}.pos"] == joint.to_rad(joint.to_counts(q))
@@ -119,7 +104,7 @@ def test_torque_from_currents():
         assert state["joint.RHP.tau"] > 10.0
 
 
-class LoadedBackend(FirstOrderBackend):
+class LoadedBackend(FirstOrderJoints):
     """First-order joints with a fixed wrench on every F/T sensor and a tilted, turning pelvis."""
 
     WRENCH = np.array([5.0, -4.0, 300.0, 3.0, -2.0, 1.0])
@@ -140,11 +125,11 @@ class LoadedBackend(FirstOrderBackend):
 
 
 def test_ft_mapping_and_drc_right_foot_sign():
-    with driven(backend=lambda name: LoadedBackend(load_platform(name))) as (driver, state, robot):
+    with driven(backend=lambda name: LoadedBackend.standing(load_platform(name))) as (driver, state, robot):
         for sensor in ("lfoot", "rfoot", "lwrist", "rwrist"):
             values = [state[f"ft.{sensor}.{a}"] for a in ("fx", "fy", "fz", "mx", "my", "mz")]
             assert values == pytest.approx([0.0, 0.0, 300.0, 3.0, -2.0, 0.0]), sensor  # 3-axis: fx = fy = mz = 0
-        client = RawClient(robot)
+        client = RawClient.to(robot)
         try:  # on the wire the DRC-Hubo right foot reads x and y with the opposite sign
             assert client.ask(0, commands.ft_request(1)).value.mx == pytest.approx(-3.0)
             assert client.ask(0, commands.ft_request(2)).value.mx == pytest.approx(3.0)
@@ -153,7 +138,7 @@ def test_ft_mapping_and_drc_right_foot_sign():
 
 
 def test_imu_mapping():
-    with driven(backend=lambda name: LoadedBackend(load_platform(name))) as (driver, state, robot):
+    with driven(backend=lambda name: LoadedBackend.standing(load_platform(name))) as (driver, state, robot):
         q = np.array([state[f"imu.pelvis.q{a}"] for a in "wxyz"])
         roll, pitch, yaw = rpy_from_quat(q)
         assert (roll, pitch, yaw) == pytest.approx((0.1, -0.05, 0.0), abs=math.radians(0.01))
@@ -172,7 +157,7 @@ def test_frame_budget_and_bus_load_match_the_emulator():
         emulator = robot.emulator
         for bus in (0, 1):
             # both ends saw the same frames: the same bits, counted independently
-            assert driver.io.meters[bus].bits == emulator.meters[bus].bits
+            assert driver.io.meters[bus].bits == emulator.boards.meters[bus].bits
             kinds = metrics["buses"][bus]["frames_per_cycle_by_kind"]
             boards = [bm for bm in driver.maps if bm.board.bus == bus]
             frames = sum(2 if bm.board.kind == "5ch" else 1 for bm in boards)
@@ -180,7 +165,7 @@ def test_frame_budget_and_bus_load_match_the_emulator():
             assert kinds["reference"] == frames * 100 / closed
             assert kinds["encoder"] == frames * 100 / closed
             assert 0.3 < metrics["buses"][bus]["load"] < 1.0
-        assert emulator.incomplete_cycles == 0 and emulator.cycles == 100
+        assert emulator.boards.incomplete_cycles == 0 and emulator.boards.cycles == 100
         assert metrics["timeouts"] == 0
 
 
@@ -208,12 +193,12 @@ def test_torque_off_turns_every_controller_off():
         cycles(driver, state, 10)
         driver.safe_state()
         driver.safe_state()
-        stepped = robot.emulator.cycles
+        stepped = robot.emulator.boards.cycles
         state.assign("joint.*.cmd", state.view("joint.*.pos") + 0.1)
         cycles(driver, state, 5)  # commands are ignored; the limp robot's time goes on
-        assert not any(b.running for b in robot.emulator.boards.values())
-        assert robot.emulator.cycles >= stepped + 5
-        np.testing.assert_allclose(robot.emulator.joints.targets, state.view("joint.*.pos"), atol=1e-4)
+        assert not any(b.running for b in robot.emulator.boards.motors.values())
+        assert robot.emulator.boards.cycles >= stepped + 5
+        np.testing.assert_allclose(robot.emulator.boards.joints.targets, state.view("joint.*.pos"), atol=1e-4)
         assert np.all(state.view("joint.*.tau") == 0.0)
 
 
@@ -224,8 +209,8 @@ def test_hold_keeps_the_measured_pose():
         driver.safe_state()
         state.assign("joint.*.cmd", held + 0.1)
         cycles(driver, state, 20)
-        assert all(b.running for b in robot.emulator.boards.values())
-        np.testing.assert_allclose(robot.emulator.joints.targets, held, atol=1e-4)
+        assert all(b.running for b in robot.emulator.boards.motors.values())
+        np.testing.assert_allclose(robot.emulator.boards.joints.targets, held, atol=1e-4)
         np.testing.assert_allclose(state.view("joint.*.pos"), held, atol=1e-3)
 
 
@@ -265,9 +250,11 @@ def test_failed_activation_switches_controllers_off_again():
         try:
             driver.configure()
             robot.emulator.inject(Fault("silent", board="JMC9"))
-            with pytest.raises(DriverError, match=r"JMC9 \(bus 1, joints RSY REB\)"):
+            with pytest.raises(DriverError, match="no reply") as info:
                 driver.activate()
+            assert (info.value.kind, info.value.device, info.value.joints) == (
+                "no_reply", "board JMC9 on bus 1", ("RSY", "REB"))
             settle(robot)
-            assert not any(b.running for b in robot.emulator.boards.values())
+            assert not any(b.running for b in robot.emulator.boards.motors.values())
         finally:
             driver.close()

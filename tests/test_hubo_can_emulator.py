@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
-from hubo_can_fixtures import RawClient
+from hubo_can_fixtures import RawClient, fake_robot
 
 from conductor_drivers.hubo_can import codec, commands
-from conductor_drivers.hubo_can.faults import Fault, parse_fault
+from conductor_drivers.hubo_can.emulator.faults import Fault, parse_fault
 from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, FrameError
 
 
 @pytest.fixture
 def client(drc_emulator):
-    c = RawClient(drc_emulator)
+    c = RawClient.to(drc_emulator)
     yield c
     c.close()
 
@@ -27,8 +25,10 @@ def encoder_rad(robot, client, board_name):
     return [j.to_rad(counts[j.channel]) for j in robot.table.board_joints(board_name)]
 
 
-def test_bring_up_state_machine(drc_emulator, client):
-    jmc3 = drc_emulator.table.board("JMC3")
+def test_bring_up_state_machine():
+    robot = fake_robot("drc_hubo")  # homing takes its 10 ms of fake time
+    client = RawClient(robot.link, robot.table)
+    jmc3 = robot.table.board("JMC3")
     info = client.ask(0, commands.initialize(jmc3.bno))
     assert info.kind == "info" and info.source == "JMC3" and info.value.channels == 2
     before = client.ask(0, commands.status_request(jmc3.bno)).value
@@ -36,7 +36,7 @@ def test_bring_up_state_machine(drc_emulator, client):
     client.send(0, commands.home(jmc3.bno))
     searching = client.ask(0, commands.status_request(jmc3.bno)).value
     assert [m.home_state for m in searching] == [1, 1]
-    time.sleep(0.02)  # home_duration 0.01 s
+    robot.link.sleep(0.02)  # home_duration 0.01 s
     homed = client.ask(0, commands.status_request(jmc3.bno)).value
     assert all(m.homed for m in homed)
     client.send(0, commands.controller_on(jmc3.bno))
@@ -53,7 +53,7 @@ def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):
     for board in robot.table.boards:
         client.send(board.bus, commands.controller_on(board.bno))
     client.ask(1, commands.status_request(robot.table.board("EJMC5").bno))  # both buses processed
-    assert emu.cycles == 0
+    assert emu.boards.cycles == 0
     target = start + 0.2
     positions = []
     for cycle in range(30):
@@ -67,7 +67,7 @@ def test_lockstep_steps_once_per_reference_cycle(drc_emulator, client):
             for frame in codec.reference_frames(board, sent):
                 client.send(board.bus, frame)
         positions.append(encoder_rad(robot, client, "JMC2")[0])  # waits for the cycle's step
-        assert emu.cycles == cycle + 1
+        assert emu.boards.cycles == cycle + 1
     # first-order lag, time constant 0.02 s, one 5 ms step per cycle
     expected = [target - 0.2 * np.exp(-(k + 1) * 0.005 / 0.02) for k in range(30)]
     assert positions == pytest.approx(expected, abs=2 / knee.counts_per_rad)
@@ -117,7 +117,7 @@ def test_sensors_report_the_backend(drc_emulator, client):
 
 
 def test_hubo2_finger_board_two_parts(hubo2_emulator):
-    c = RawClient(hubo2_emulator)
+    c = RawClient.to(hubo2_emulator)
     try:
         fingers = hubo2_emulator.table.board("EJMC4")
         assert c.ask(1, commands.encoder_request(fingers.bno, 0)).value[0] == 0
@@ -174,7 +174,7 @@ def test_bus_meter_counts_both_directions(drc_emulator, client):
 
 def test_table_must_cover_platform(drc_emulator):
     from conductor.runtime import load_platform
-    from conductor_drivers.hubo_can.emulator import HuboCanEmulator
+    from conductor_drivers.hubo_can.emulator.server import HuboCanEmulator
 
     with pytest.raises(ValueError, match="joints without a board"):
         HuboCanEmulator(load_platform("hubo2"), drc_emulator.table, [None, None])

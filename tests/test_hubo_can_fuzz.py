@@ -5,7 +5,6 @@ from __future__ import annotations
 import random
 import time
 
-import can
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,8 +12,8 @@ from hypothesis import strategies as st
 from conductor.runtime import load_platform
 from conductor_drivers.hubo_can.commands import decode_command
 from conductor_drivers.hubo_can.decoder import ReplyDecoder
-from conductor_drivers.hubo_can.emu_boards import BoardConfig
-from conductor_drivers.hubo_can.emulator import EmulatorConfig, HuboCanEmulator
+from conductor_drivers.hubo_can.emulator.boards import Boards, EmulatorConfig
+from conductor_drivers.hubo_can.emulator.device import BoardConfig
 from conductor_drivers.hubo_can.frame import CMD_ID, REF_BASE, SENSOR_REQUEST_ID, Frame, FrameError
 from conductor_platforms.hubo_can_boards import DRC_HUBO, HUBO2
 
@@ -66,35 +65,21 @@ def test_command_parser_never_crashes(data, can_id):
         assert command.target == data[0]
 
 
-class _NullBus(can.BusABC):
-    """A bus that only accepts sends (the fuzzed emulator is driven directly)."""
-
-    def __init__(self):
-        super().__init__(channel="null")
-
-    def send(self, msg, timeout=None):
-        pass
-
-    def _recv_internal(self, timeout):
-        return None, False
-
-
 TX_IDS = [CMD_ID, SENSOR_REQUEST_ID] + list(range(REF_BASE, REF_BASE + 0x26))
 
 
 @pytest.fixture(scope="module")
 def emulators():
-    buses = [_NullBus() for _ in range(4)]
-    config = EmulatorConfig(defer_timeout=0.001, boards=BoardConfig(home_duration=0.0))
-    yield {name: HuboCanEmulator(load_platform(name), table, buses[2 * i:2 * i + 2], config=config)
-           for i, (name, table) in enumerate((("hubo2", HUBO2), ("drc_hubo", DRC_HUBO)))}
-    for bus in buses:
-        bus.shutdown()
+    """Both robots' emulated boards, driven directly (no bus, no thread); a partial cycle closes at once."""
+    config = EmulatorConfig(boards=BoardConfig(home_duration=0.0))
+    return {name: Boards(load_platform(name), table, config=config)
+            for name, table in (("hubo2", HUBO2), ("drc_hubo", DRC_HUBO))}
 
 
 @settings(max_examples=1500, deadline=None)
 @given(can_id=st.sampled_from(TX_IDS), data=st.binary(max_size=8), bus=st.integers(0, 1),
        robot=st.sampled_from(["hubo2", "drc_hubo"]))
 def test_emulated_boards_survive_garbage(emulators, can_id, data, bus, robot):
-    replies = emulators[robot]._handle(bus, Frame(can_id, data))
+    boards = emulators[robot]
+    replies = boards.handle(bus, Frame(can_id, data), time.monotonic, boards.close_incomplete_cycle)
     assert all(isinstance(r, Frame) for r in replies)

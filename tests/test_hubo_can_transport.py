@@ -13,7 +13,7 @@ from hubo_can_fixtures import EmulatedRobot, RawClient, emulator_process, runnin
 from conductor.runtime import load_platform
 from conductor_drivers.hubo_can import commands
 from conductor_drivers.hubo_can.decoder import ReplyDecoder
-from conductor_drivers.hubo_can.emulator import HuboCanEmulator
+from conductor_drivers.hubo_can.emulator.server import HuboCanEmulator
 from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.tables import board_table
 from conductor_drivers.hubo_can.transport import open_bus, open_buses, socketcan_available
@@ -24,7 +24,7 @@ SOCKETCAN, SOCKETCAN_REASON = socketcan_available("vcan0")
 
 def test_virtual_route():
     with running_emulator("hubo2") as robot:
-        client = RawClient(robot)
+        client = RawClient.to(robot)
         try:
             assert client.ask(0, commands.encoder_request(0x23)).source == "EJMC3"
             assert client.ask(1, commands.encoder_request(0x22)).source == "EJMC2"
@@ -46,7 +46,7 @@ def test_socketcan_route():
     buses = open_buses("socketcan", ["vcan0", "vcan1"])
     emulator = HuboCanEmulator(platform, board_table(platform), buses).start()
     try:
-        client = RawClient(EmulatedRobot(platform, board_table(platform), emulator, "socketcan", ["vcan0", "vcan1"]))
+        client = RawClient.to(EmulatedRobot(platform, board_table(platform), emulator, "socketcan", ["vcan0", "vcan1"]))
         try:
             assert client.ask(0, commands.encoder_request(0x00)).source == "JMC0"
         finally:

@@ -17,7 +17,7 @@ from hubo_can_fixtures import running_emulator
 from conductor.config import load_config
 from conductor.runtime import load_platform, run
 from conductor.world import World
-from conductor_drivers.hubo_can.emulator_cli import make_backend
+from conductor_drivers.hubo_can.emulator.physics_setup import make_backend
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMON = ["record.rerun=false", "script.steps=20", "loop.clock=lockstep"]
