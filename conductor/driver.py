@@ -203,7 +203,7 @@ class Driver(abc.ABC, Generic[OptionsT]):
         bad = ~np.isfinite(cmd) | (cmd < self._floor) | (cmd > self._ceiling)
         if bad.any():
             joints = self.platform.joints
-            named = ", ".join(f"{joints[i].name}={cmd[i]!r} (limits {joints[i].lower}..{joints[i].upper})"
+            named = ", ".join(f"{joints[i].name}={float(cmd[i]):.6g} (limits {joints[i].lower}..{joints[i].upper})"
                               for i in np.flatnonzero(bad))
             raise SafetyError(f"{self.name}: refusing joint.*.cmd [rad] {named}; nothing was sent")
         return cmd
