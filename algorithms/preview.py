@@ -2,15 +2,21 @@
 
 The CoM jerk ``u`` drives the discrete cart-table model (Eq. 3.19–3.22). The
 controller minimizes Eq. 3.23 over the augmented incremental state of Eq.
-3.24–3.27; the Riccati solution (scipy's DARE) gives the integral gain ``G_i``,
+3.24–3.27; the Riccati solution (:func:`~conductor_algorithms.lti.solve_dare`) gives the integral gain ``G_i``,
 the state gain ``G_x`` and the preview gains ``G_p(j)`` of the control law
 Eq. 3.28::
 
     u(k) = -G_i Σ_{i<=k} e(i) - G_x x(k) - Σ_{j=1..N_L} G_p(j) p_ref(k + j)
 
-Two modes share the gains: :func:`preview_plan` runs a whole reference offline
-(vectorized over the axes and over the preview sums), :class:`OnlinePreview`
-advances one tick at a time with a ring buffer of the next ``N_L`` references.
+Two modes share the gains: :func:`preview_plan` runs a whole reference offline,
+:class:`OnlinePreview` advances one tick at a time with a ring buffer of the next
+``N_L`` references. Offline, Eq. 3.28 is what it is, a linear time-invariant
+filter: the preview sums are a correlation of the reference with ``G_p`` (by FFT),
+and the closed loop of the integral error and the CoM state is a 4-state
+recursion run by :func:`conductor_algorithms.lti.run_recursion` (compiled
+first-order filters in the Schur basis). Both give today's per-sample loop to
+rounding (``tests/preview_reference.py`` keeps that loop; the planning test
+compares the two within 1e-9 m), in a fraction of its time (``docs/performance.md``).
 """
 
 from __future__ import annotations
@@ -18,9 +24,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
+from scipy.signal import fftconvolve
 
 from conductor_algorithms.lipm import GRAVITY, cart_table
+from conductor_algorithms.lti import run_recursion, solve_dare
 from conductor_algorithms.ranges import check_ranges
 
 
@@ -93,17 +100,16 @@ def preview_gains(dt: float, com_height: float, params: PreviewParams | None = N
     bt = np.concatenate([[c @ b], b])[:, None]
     q = np.diag([params.qe, params.qx, params.qx, params.qx])
     r = np.array([[params.r]])
-    p = solve_discrete_are(at, bt, q, r)
+    p = solve_dare(at, bt, q, r)
     inv = 1.0 / float(params.r + (bt.T @ p @ bt)[0, 0])
     k = inv * (bt.T @ p @ at).ravel()
     ac = at - bt @ k[None, :]
     n_l = int(round(params.horizon / dt))
     gp = np.empty(n_l)
-    x = -ac.T @ p[:, 0]
-    for j in range(n_l):
-        gp[j] = -k[0] if j == 0 else inv * float(bt[:, 0] @ x)
-        if j > 0:
-            x = ac.T @ x
+    gp[:1] = -k[0]
+    if n_l > 1:  # X(1) .. X(N_L - 1) of X(j) = Ã_cᵀ X(j-1)
+        x = run_recursion(ac.T, np.zeros((4, 1)), np.zeros((1, 1, n_l - 2)), -ac.T @ p[:, :1])[:, 0]
+        gp[1:] = inv * (bt[:, 0] @ x)
     return PreviewGains(dt, com_height, a, b, c, float(k[0]), k[1:].copy(), gp)
 
 
@@ -124,27 +130,33 @@ def preview_plan(zmp_ref: np.ndarray, gains: PreviewGains, initial: np.ndarray |
     ref = np.asarray(zmp_ref, dtype=float)
     flat = ref.ndim == 1
     ref = ref[:, None] if flat else ref
-    n, n_l = len(ref), gains.n_preview
-    padded = np.concatenate([ref, np.repeat(ref[-1:], n_l + 1, axis=0)])
-    windows = np.lib.stride_tricks.sliding_window_view(padded, n_l, axis=0)[1 : n + 1]
-    preview = windows @ gains.gp  # (n, d): Σ G_p(j) p_ref(k + j)
-    x = _initial_state(initial, ref[0])
-    closed = gains.a - np.outer(gains.b, gains.gx)
-    out = np.empty((n, 3, ref.shape[1]))
-    err = np.zeros(ref.shape[1])
-    bgi = gains.b[:, None] * gains.gi
-    for k in range(n):
-        out[k] = x
-        err += gains.c @ x - ref[k]
-        x = closed @ x - bgi * err - gains.b[:, None] * preview[k]
+    loop, gain = _closed_loop(gains)
+    inputs = np.stack([ref[:-1].T, preview_sums(ref, gains.gp)[:-1].T])
+    start = np.vstack([np.zeros((1, ref.shape[1])), _initial_state(initial, ref[0])])
+    out = run_recursion(loop, gain, inputs, start)[1:].transpose(2, 0, 1)  # (N, 3, d)
     return out[..., 0] if flat else out
+
+
+def preview_sums(ref: np.ndarray, gp: np.ndarray) -> np.ndarray:
+    """``Σ_{j=1..N_L} G_p(j) p_ref(k + j)`` per sample, references past the end held, (N, d).
+
+    A correlation of the reference with the preview gains, by FFT.
+    """
+    n, n_l = len(ref), len(gp)
+    if n_l == 0:
+        return np.zeros_like(ref)
+    ahead = np.concatenate([ref[1:], np.repeat(ref[-1:], n_l, axis=0)])
+    return fftconvolve(ahead, gp[::-1, None], mode="valid", axes=0)[:n]
 
 
 class OnlinePreview:
     """Per-tick preview control with a ring buffer of the next ``N_L`` reference ZMPs (Eq. 3.28).
 
     At every tick the caller supplies the reference ``N_L`` samples ahead; the
-    buffer starts filled with ``initial_zmp`` (the robot standing).
+    buffer starts filled with ``initial_zmp`` (the robot standing). The buffer holds
+    the window twice, side by side, so it is always one contiguous slice, and both
+    inputs of the closed loop (``p_ref(k)`` and the preview sum) are one matrix
+    ``K`` on that window: a tick is ``s ← L s + K window`` (see :func:`_closed_loop`).
     """
 
     def __init__(self, gains: PreviewGains, initial_zmp: np.ndarray, initial_state: np.ndarray | None = None):
@@ -153,28 +165,44 @@ class OnlinePreview:
         self._n = gains.n_preview + 1
         self._ring = np.repeat(zmp[None, :], 2 * self._n, axis=0)
         self._head = 0
-        self._x = _initial_state(initial_state, zmp)
-        self._err = np.zeros(len(zmp))
-        self._closed = gains.a - np.outer(gains.b, gains.gx)
+        self._loop, gain = _closed_loop(gains)
+        self._window_gain = np.column_stack([gain[:, 0], np.outer(gain[:, 1], gains.gp)])  # (4, N_L + 1)
+        self._s = np.vstack([np.zeros((1, len(zmp))), _initial_state(initial_state, zmp)])
 
     @property
     def state(self) -> np.ndarray:
         """Current CoM state (position, velocity, acceleration), (3, d)."""
-        return self._x.copy()
+        return self._s[1:].copy()
 
     def step(self, zmp_ahead: np.ndarray) -> np.ndarray:
         """Push the reference ``N_L`` ticks ahead and return this tick's CoM state, (3, d)."""
-        n, h = self._n, self._head
-        value = np.asarray(zmp_ahead, dtype=float)
-        self._ring[h] = value
-        self._ring[h + n] = value
-        self._head = (h + 1) % n
-        window = self._ring[self._head : self._head + n]  # p_ref(k) .. p_ref(k + N_L)
-        x = self._x
-        g = self.gains
-        self._err += g.c @ x - window[0]
-        self._x = self._closed @ x - g.b[:, None] * (g.gi * self._err + g.gp @ window[1:])
-        return x.copy()
+        n, h, ring = self._n, self._head, self._ring
+        ring[h] = ring[h + n] = zmp_ahead
+        h = self._head = h + 1 if h + 1 < n else 0
+        s = self._s
+        self._s = self._loop @ s + self._window_gain @ ring[h : h + n]  # window p_ref(k) .. p_ref(k + N_L)
+        return s[1:]  # never modified: the next state is a new array
+
+
+def _closed_loop(gains: PreviewGains) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 3.28 closed around the cart table as ``s(k+1) = L s(k) + G (p_ref(k), Σ_j G_p(j) p_ref(k + j))``.
+
+    ``s(k) = (Σ_{i<k} e(i), x(k))``: the error ``e(k) = C x(k) - p_ref(k)`` is summed, then
+    ``x(k+1) = (A - B G_x) x(k) - B (G_i Σ_{i<=k} e(i) + Σ_j G_p(j) p_ref(k + j))``.
+
+    Returns:
+        ``L`` (4, 4) and ``G`` (4, 2).
+    """
+    g = gains
+    loop = np.zeros((4, 4))
+    loop[0, 0] = 1.0
+    loop[0, 1:] = g.c
+    loop[1:, 0] = -g.gi * g.b
+    loop[1:, 1:] = g.a - np.outer(g.b, g.gx) - g.gi * np.outer(g.b, g.c)
+    gain = np.zeros((4, 2))
+    gain[0, 0] = -1.0
+    gain[1:, 0], gain[1:, 1] = g.gi * g.b, -g.b
+    return loop, gain
 
 
 def _initial_state(initial: np.ndarray | None, zmp: np.ndarray) -> np.ndarray:
