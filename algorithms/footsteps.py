@@ -178,6 +178,8 @@ def place_footsteps(sides: Sequence[Side], increments: np.ndarray, spacing: floa
     Returns:
         (initial left, initial right, footholds of the steps in order).
     """
+    if terrain is not None and terrain.kind == "flat":
+        terrain = None  # the same ground, without sampling heights under every sole and swing path
     frame = start
     feet = {side: _foothold(side, frame, spacing, terrain, foot_length, foot_width) for side in ("left", "right")}
     initial = feet["left"], feet["right"]
@@ -280,9 +282,7 @@ def _sole_points(x: float, y: float, yaw: float, length: float, width: float) ->
     return np.stack([x + c * gx.ravel() - s * gy.ravel(), y + s * gx.ravel() + c * gy.ravel()], axis=1)
 
 
-def _height(terrain: Terrain | None, points: np.ndarray) -> float:
-    if terrain is None:
-        return 0.0
+def _height(terrain: Terrain, points: np.ndarray) -> float:
     return max(terrain.height_at(float(px), float(py)) for px, py in points)
 
 
@@ -295,7 +295,7 @@ def _foothold(side: Side, frame: tuple[float, float, float], spacing: float, ter
         half += length / 2.0 * abs(math.sin(delta)) + spacing / 2.0 * (1.0 - math.cos(delta))
     offset = half if side == "left" else -half
     fx, fy = x - math.sin(yaw) * offset, y + math.cos(yaw) * offset
-    z = _height(terrain, _sole_points(fx, fy, yaw, length, width))
+    z = 0.0 if terrain is None else _height(terrain, _sole_points(fx, fy, yaw, length, width))
     return Footstep(side, fx, fy, z, yaw)
 
 

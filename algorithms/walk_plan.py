@@ -12,6 +12,7 @@ planned, with an error naming the parameter.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,7 +101,8 @@ class WalkPlan:
 
 
 def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None = None,
-              start: tuple[float, float, float] = (0.0, 0.0, 0.0), gravity: float = GRAVITY) -> WalkPlan:
+              start: tuple[float, float, float] = (0.0, 0.0, 0.0), gravity: float = GRAVITY,
+              timings: dict[str, float] | None = None) -> WalkPlan:
     """Plan a whole walk.
 
     Args:
@@ -109,11 +111,13 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
         terrain: ground for foothold heights and obstacles; flat when ``None``.
         start: walking-frame pose (x, y, yaw) between the feet at the start.
         gravity: ``g`` [m/s²].
+        timings: if given, receives the wall time of each stage [s] (``bench/walking.py``).
 
     Raises:
         ConfigError: a parameter the robot cannot walk with (named in the message), including
             a plan whose leg targets are out of reach (the message names the step, sample and foot).
     """
+    lap = _Stopwatch(timings)
     check_walk(params, robot)
     dt, legs = robot.dt, robot.legs
     zc = resolved_com_height(params, robot)
@@ -131,14 +135,19 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
     left0, right0, steps = footsteps.place_footsteps(sides, inc, spacing, start, terrain,
                                                      robot.foot_length, robot.foot_width)
     table = footsteps.step_table(left0, right0, steps)
+    lap("footsteps")
     timeline = phases.make_timeline(table.n, params.ssp, params.dsp, dt, params.stand_before, params.stand_after)
-
+    lap("timeline")
     zmp_ref = reference_zmp(timeline, table, smooth=params.planner == "static")
+    lap("zmp_ref")
     lfoot, rfoot, lift = swing.foot_trajectories(timeline, table, params.foot_lift)
     heading = lfoot[:, 3] + footsteps.wrap_angle(rfoot[:, 3] - lfoot[:, 3]) / 2.0
+    lap("swing")
     com_xy = _plan_com(params, timeline, table, zmp_ref, heading, zc, dt, gravity)
+    lap("com")
     com_z = _vertical_com(params, timeline, table, zc, robot)
     com = np.column_stack([com_xy, com_z])
+    lap("com_z")
 
     roll, pitch = math.radians(params.torso_roll), math.radians(params.torso_pitch)
     pelvis_rpy = np.column_stack([np.full_like(heading, roll), np.full_like(heading, pitch), heading])
@@ -149,6 +158,7 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
                            REACH_SMOOTHING * params.ssp, dt)
         com[:, 2] += drop
         pelvis[:, 2] += drop
+    lap("pelvis")
     try:
         joints = solve_legs(legs, pelvis, pelvis_rot, lfoot[:, :3], rot_z(lfoot[:, 3]), rfoot[:, :3],
                             rot_z(rfoot[:, 3]), label=timeline.step, dt=dt)
@@ -156,11 +166,27 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
         raise ConfigError(f"stride: the walk (stride {params.stride} m, lateral {params.lateral} m, turn "
                           f"{params.turn} deg, com_height {zc:.4f} m) is out of {robot.name}'s reach: {exc}") from None
 
+    lap("ik")
     swinging = np.isin(timeline.phase, (phases.Phase.USSP, phases.Phase.DSSP))
     left_swings = table.left_swings[timeline.step_index] if table.n else np.zeros(len(timeline.t), bool)
     support = np.where(swinging, np.where(left_swings, RIGHT, LEFT), DOUBLE)
+    lap("support")
     return WalkPlan(params, dt, zc, timeline.t, zmp_ref, com, pelvis, pelvis_rpy, lfoot, rfoot, lift, support,
                     timeline.phase, timeline.step, joints, LEG_JOINTS, (left0, right0, *steps))
+
+
+class _Stopwatch:
+    """Wall time since the previous lap, added to ``timings[stage]`` [s]; does nothing without ``timings``."""
+
+    def __init__(self, timings: dict[str, float] | None):
+        self.timings = timings
+        self.last = time.perf_counter()
+
+    def __call__(self, stage: str) -> None:
+        if self.timings is not None:
+            now = time.perf_counter()
+            self.timings[stage] = self.timings.get(stage, 0.0) + now - self.last
+            self.last = now
 
 
 def _plan_com(params: WalkParams, timeline: phases.Timeline, table: StepTable, zmp_ref: np.ndarray,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conductor.model import RobotModel
-from conductor_algorithms.ik import LEG_JOINTS, UnreachableError, rot_z, rpy, solve_leg, solve_legs
+from conductor_algorithms.ik import LEG_JOINTS, PlannedLegs, UnreachableError, rot_z, rpy, solve_leg, solve_legs
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_algorithms.walk_plan import plan_walk
 from conductor_platforms import drc_hubo, hubo2, mini_hubo
@@ -102,3 +102,26 @@ def test_unreachable_target_names_sample_step_and_foot():
     foot[6, 0] = np.nan
     with pytest.raises(UnreachableError, match="sample 6.*not finite"):
         solve_leg(legs, "right", pelvis, eye, foot, eye)
+
+
+@pytest.mark.parametrize("platform", [mini_hubo.PLATFORM, drc_hubo.PLATFORM], ids=lambda p: p.name)
+def test_per_tick_legs_equal_the_vectorized_solution(platform):
+    """``PlannedLegs.solve`` (Python floats, one sample) gives ``solve_legs`` for a moved CoM, and names a failure."""
+    robot = WalkingRobot.from_platform(platform, (0.01, 0.0, 0.05))
+    stride = 0.25 * (platform.legs.thigh + platform.legs.shin)
+    plan = plan_walk(WalkParams(steps=6, stride=stride, turn=10.0, torso_pitch=5.0, ssp=0.6, dsp=0.2), robot)
+    rot = rpy(*plan.pelvis_rpy.T)
+    feet = ((plan.lfoot[:, :3], rot_z(plan.lfoot[:, 3])), (plan.rfoot[:, :3], rot_z(plan.rfoot[:, 3])))
+    legs = PlannedLegs(platform.legs, robot.com_offset, rot, feet, label=plan.step, dt=plan.dt)
+    idx = np.linspace(0, len(plan) - 1, 60).astype(int)
+    com = plan.com[idx] + np.array([0.004, -0.003, 0.0])
+    pelvis = com - rot[idx] @ np.asarray(robot.com_offset)
+    expected = solve_legs(platform.legs, pelvis, rot[idx], feet[0][0][idx], feet[0][1][idx], feet[1][0][idx],
+                          feet[1][1][idx])
+    np.testing.assert_allclose([legs.solve(int(k), c) for k, c in zip(idx, com)], expected, rtol=0, atol=1e-12)
+    k = int(idx[30])
+    with pytest.raises(UnreachableError, match=rf"foot unreachable at sample {k} \(t = .* s\), step {plan.step[k]}: "
+                                               "hip-ankle distance .* exceeds the stretched leg"):
+        legs.solve(k, plan.com[k] + np.array([0.0, 0.0, 2.0]))
+    with pytest.raises(UnreachableError, match="not finite"):
+        legs.solve(k, np.array([np.nan, 0.0, 0.0]))
