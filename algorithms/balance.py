@@ -127,7 +127,7 @@ class Balance(Algorithm):
 
     name = "balance"
     reads = ("time", "com.x", "com.y", "est.base.*", "plan.*", "ft.lfoot.*", "ft.rfoot.*", "imu.pelvis.*")
-    writes = tuple(f"joint.{j}.ref" for j in LEG_JOINTS) + ("bal.*",)
+    writes = {"legs": tuple(f"joint.{j}.ref" for j in LEG_JOINTS), "bal": "bal.*"}
 
     def __init__(self, platform: Platform, com_height: float, com_offset: tuple[float, float, float],
                  torso: tuple[float, float] = (0.0, 0.0), params: BalanceParams | None = None,
@@ -268,8 +268,7 @@ class Balance(Algorithm):
             position[0, :2] += self.placement[i]
             feet += [position, rot]
         try:
-            state.values[self.write_index[: len(LEG_JOINTS)]] = solve_legs(self.platform.legs, pelvis, pelvis_rot,
-                                                                           *feet)[0]
+            self.output("legs").write(state, solve_legs(self.platform.legs, pelvis, pelvis_rot, *feet)[0])
         except UnreachableError:
             self.unreachable += 1  # the planner's references of this tick stand
         state["bal.zmp.x"], state["bal.zmp.y"] = zmp_ref + zmp_shift

@@ -43,7 +43,15 @@ class StateEstimator(Algorithm):
 
     name = "estimator"
     reads = ("joint.*.pos", "ft.lfoot.*", "ft.rfoot.*", "imu.pelvis.*")
-    writes = ("zmp.x", "zmp.y", "com.x", "com.y", "com.z", "est.*")
+    writes = {
+        "zmp": ("zmp.x", "zmp.y"),
+        "com": ("com.x", "com.y", "com.z"),
+        "est.base": ("est.base.x", "est.base.y", "est.base.z"),
+        "est.lfoot": ("est.lfoot.x", "est.lfoot.y", "est.lfoot.z"),
+        "est.rfoot": ("est.rfoot.x", "est.rfoot.y", "est.rfoot.z"),
+        "est.fz": ("est.lfoot.fz", "est.rfoot.fz"),
+        "est.support": "est.support",
+    }
 
     def __init__(self, platform: Platform, contact_fraction: float = 0.1):
         super().__init__(platform)
@@ -118,10 +126,10 @@ class StateEstimator(Algorithm):
         com = self.model.com(q, (0.0, 0.0, 0.0), quat) + self.base_position  # same FK pass as the feet
         contact = fz > self.contact_threshold
         support = float("nan") if not contact.any() else 0.0 if contact.all() else (1.0 if contact[0] else -1.0)
-        state["zmp.x"], state["zmp.y"] = zmp
-        state["com.x"], state["com.y"], state["com.z"] = com
-        state.assign("est.base.[xyz]", self.base_position)
-        state.assign("est.lfoot.[xyz]", self.foot_positions[0])
-        state.assign("est.rfoot.[xyz]", self.foot_positions[1])
-        state["est.lfoot.fz"], state["est.rfoot.fz"] = fz
-        state["est.support"] = support
+        self.output("zmp").write(state, zmp)
+        self.output("com").write(state, com)
+        self.output("est.base").write(state, self.base_position)
+        self.output("est.lfoot").write(state, self.foot_positions[0])
+        self.output("est.rfoot").write(state, self.foot_positions[1])
+        self.output("est.fz").write(state, fz)
+        self.output("est.support").write(state, support)

@@ -36,8 +36,8 @@ class Posture(Algorithm):
         self.target = target
 
     def step(self, state: State) -> None:
-        """Write the target pose to ``joint.*.ref``."""
-        state.assign("joint.*.ref", self.target)
+        """Write the target pose to ``joint.*.ref`` (in the platform's joint order, the schema's)."""
+        self.output("joint.*.ref").write(state, self.target)
 
 
 class NoOp(Algorithm):

@@ -190,7 +190,7 @@ class TeleopWalking(Algorithm):
     name = "teleop_walking"
     finite = False
     reads = ("time",)
-    writes = Walking.writes + tuple(v.name for v in TELEOP_VARIABLES)
+    writes = {**Walking.writes, "teleop": tuple(v.name for v in TELEOP_VARIABLES)}
 
     def __init__(self, platform: Platform, gait: WalkParams | Mapping[str, Any] | None = None,
                  link: TeleopLink | Mapping[str, Any] | None = None, terrain: Terrain | None = None,
@@ -230,7 +230,6 @@ class TeleopWalking(Algorithm):
         """Resolve this algorithm's variables and the walk's (which every later walk shares)."""
         super().bind(schema)
         self.walk.bind(schema)
-        self._teleop_index = self.write_index[len(Walking.writes):]
 
     def start(self, state: State) -> None:
         """Open the Zenoh session, subscribe to commands and start standing."""
@@ -258,7 +257,7 @@ class TeleopWalking(Algorithm):
         if status != self._status or t + 1e-9 >= self._next_status:
             self._publish(status, t, self.command.id if self.command else None)
             self._status, self._next_status = status, t + self.link.status_period
-        state.values[self._teleop_index] = (float(self.busy), self.walks, self.rejected, len(self.queue))
+        self.output("teleop").write(state, (float(self.busy), self.walks, self.rejected, len(self.queue)))
 
     def _receive(self, payload: bytes, t: float) -> None:
         try:

@@ -24,27 +24,23 @@ from conductor.platform import Platform
 from conductor.state import State, Variable
 from conductor.typed import from_data
 from conductor.world import Terrain
-from conductor_algorithms import cycloid, preview
-from conductor_algorithms.ik import LEG_JOINTS, rot_z, rpy, solve_legs
+from conductor_algorithms import preview
+from conductor_algorithms.ik import LEG_JOINTS, PlannedLegs, rot_z, rpy
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_algorithms.walk_plan import WalkPlan, plan_walk
 
-PLAN_VARIABLES = (
-    Variable("plan.zmp.x", "m", "reference ZMP, world frame"),
-    Variable("plan.zmp.y", "m", "reference ZMP, world frame"),
-    Variable("plan.com.x", "m", "planned CoM, world frame"),
-    Variable("plan.com.y", "m", "planned CoM, world frame"),
-    Variable("plan.com.z", "m", "planned CoM, world frame"),
-    Variable("plan.lfoot.x", "m", "planned left sole center"),
-    Variable("plan.lfoot.y", "m", "planned left sole center"),
-    Variable("plan.lfoot.z", "m", "planned left sole center"),
-    Variable("plan.rfoot.x", "m", "planned right sole center"),
-    Variable("plan.rfoot.y", "m", "planned right sole center"),
-    Variable("plan.rfoot.z", "m", "planned right sole center"),
-    Variable("plan.lfoot.yaw", "rad", "planned left sole heading"),
-    Variable("plan.rfoot.yaw", "rad", "planned right sole heading"),
-    Variable("plan.support", "1", "0 double support, 1 left foot, 2 right foot"),
-)
+#: The plan's state variables by output group, in write order.
+PLAN_OUTPUTS = {
+    "plan.zmp": (Variable("plan.zmp.x", "m", "reference ZMP, world frame"),
+                 Variable("plan.zmp.y", "m", "reference ZMP, world frame")),
+    "plan.com": tuple(Variable(f"plan.com.{a}", "m", "planned CoM, world frame") for a in "xyz"),
+    "plan.lfoot": (*(Variable(f"plan.lfoot.{a}", "m", "planned left sole center") for a in "xyz"),
+                   Variable("plan.lfoot.yaw", "rad", "planned left sole heading")),
+    "plan.rfoot": (*(Variable(f"plan.rfoot.{a}", "m", "planned right sole center") for a in "xyz"),
+                   Variable("plan.rfoot.yaw", "rad", "planned right sole heading")),
+    "plan.support": (Variable("plan.support", "1", "0 double support, 1 left foot, 2 right foot"),),
+}
+PLAN_VARIABLES = tuple(v for group in PLAN_OUTPUTS.values() for v in group)
 
 
 class Walking(Algorithm):
@@ -66,7 +62,8 @@ class Walking(Algorithm):
     name = "walking"
     finite = True
     reads = ("time",)
-    writes = tuple(f"joint.{j}.ref" for j in LEG_JOINTS) + tuple(v.name for v in PLAN_VARIABLES)
+    writes = {"legs": tuple(f"joint.{j}.ref" for j in LEG_JOINTS),
+              **{group: tuple(v.name for v in variables) for group, variables in PLAN_OUTPUTS.items()}}
 
     def __init__(self, platform: Platform, params: WalkParams | Mapping[str, Any] | None = None,
                  terrain: Terrain | None = None, online: bool = False,
@@ -86,49 +83,52 @@ class Walking(Algorithm):
         self._t0: float | None = None
         self._k = 0
         self._preview: preview.OnlinePreview | None = None
-        self._forward: np.ndarray | None = None
+        self._legs: PlannedLegs | None = None
+        self._forward: tuple[np.ndarray, np.ndarray] | None = None
 
     def outputs(self) -> list[Variable]:
         """The ``plan.*`` variables."""
         return list(PLAN_VARIABLES)
 
     def start(self, state: State) -> None:
-        """Start the walk at the current run time."""
+        """Start the walk at the current run time; online, set up the preview and the per-tick IK."""
         self._t0 = state["time"]
         self._k = 0
         if self.online:
             plan = self.plan
             gains = preview.preview_gains(plan.dt, plan.com_height, self.params.preview)
             self._preview = preview.OnlinePreview(gains, plan.zmp_ref[0])
-            if self.params.planner == "combined":
-                self._forward = plan.com[:, :2]
+            heading = plan.pelvis_rpy[:, 2]
+            self._legs = PlannedLegs(self.robot.legs, self.robot.com_offset, rpy(*plan.pelvis_rpy.T),
+                                     ((plan.lfoot[:, :3], rot_z(plan.lfoot[:, 3])),
+                                      (plan.rfoot[:, :3], rot_z(plan.rfoot[:, 3]))), label=plan.step, dt=plan.dt)
+            if self.params.planner == "combined":  # keep the plan's CoM along the heading (section 4.1)
+                along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+                forward = np.einsum("ij,ij->i", plan.com[:, :2], along)[:, None] * along
+                self._forward = (forward, np.stack([-along[:, 1], along[:, 0]], axis=1))
 
     def step(self, state: State) -> None:
-        """Write this tick's leg references and plan variables."""
+        """Write this tick's leg references and plan variables, each output group by name."""
         plan = self.plan
         if self._t0 is None:
             self.start(state)
         k = min(int(round((state["time"] - self._t0) / plan.dt)), len(plan) - 1)
         self._k = k
-        com = plan.com[k].copy()
-        joints = plan.joints[k]
+        com, joints = plan.com[k], plan.joints[k]
         if self._preview is not None:
             ahead = min(k + self._preview.gains.n_preview, len(plan) - 1)
+            com = com.copy()
             com[:2] = self._preview.step(plan.zmp_ref[ahead])[0]
             if self._forward is not None:
-                com[:2] = cycloid.combine(self._forward[k : k + 1], com[None, :2], plan.pelvis_rpy[k : k + 1, 2])[0]
-            joints = self._solve(k, com)
-        values = np.concatenate([joints, plan.zmp_ref[k], com, plan.lfoot[k, :3], plan.rfoot[k, :3],
-                                 [plan.lfoot[k, 3], plan.rfoot[k, 3], float(plan.support[k])]])
-        state.values[self.write_index] = values
-
-    def _solve(self, k: int, com: np.ndarray) -> np.ndarray:
-        plan = self.plan
-        rot = rpy(*plan.pelvis_rpy[k : k + 1].T)
-        pelvis = com[None] - rot @ np.asarray(self.robot.com_offset)
-        return solve_legs(self.robot.legs, pelvis, rot, plan.lfoot[k : k + 1, :3], rot_z(plan.lfoot[k : k + 1, 3]),
-                          plan.rfoot[k : k + 1, :3], rot_z(plan.rfoot[k : k + 1, 3]),
-                          label=plan.step[k : k + 1], dt=plan.dt)[0]
+                forward, normal = self._forward[0][k], self._forward[1][k]
+                com[:2] = forward + (normal @ com[:2]) * normal
+            joints = self._legs.solve(k, com)
+        self.output("legs").write(state, joints)
+        self.output("plan.zmp").write(state, plan.zmp_ref[k])
+        self.output("plan.com").write(state, com)
+        self.output("plan.lfoot").write(state, plan.lfoot[k])
+        self.output("plan.rfoot").write(state, plan.rfoot[k])
+        self.output("plan.support").write(state, float(plan.support[k]))
 
     def done(self) -> bool:
         """True once the last sample of the plan has been written."""

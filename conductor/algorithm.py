@@ -4,12 +4,20 @@ An algorithm declares the variables it reads and writes (names or glob
 patterns) and any new variables it owns. :meth:`Algorithm.bind` resolves them
 against the run's schema, so a platform that lacks one fails at start with an
 error naming the variable and the platform. Algorithms never import a driver.
+
+Outputs are addressed by name, never by position in one concatenated vector:
+``writes`` declares output *groups*, ``bind`` resolves each group once into an
+:class:`Output`, and ``step()`` assigns each group on its own
+(``self.output("legs").write(state, joints)``). A group's values follow the
+order of its declaration, so reordering ``writes`` cannot scramble an output,
+and a write of the wrong length raises naming the algorithm and the group.
 """
 
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,12 +27,44 @@ from conductor.platform import Platform
 from conductor.state import Schema, State, Variable
 
 
+@dataclass(frozen=True)
+class Output:
+    """One declared output group, resolved against the run's schema by :meth:`Algorithm.bind`.
+
+    Attributes:
+        algorithm: name of the algorithm that writes it (named in errors).
+        group: the group's name.
+        names: its variables, in the order :meth:`write` takes the values: a pattern's
+            matches in schema order (``joint.*.ref``: the platform's joint order).
+        index: where they sit in the state: a slice when contiguous, else indices.
+    """
+
+    algorithm: str
+    group: str
+    names: tuple[str, ...]
+    index: slice | np.ndarray
+
+    def write(self, state: State, values: Sequence[float] | np.ndarray | float) -> None:
+        """Assign ``values`` (one per name; a number for a one-variable group).
+
+        Raises:
+            StateError: the number of values is not the group's, naming the algorithm and group.
+        """
+        count = 1 if isinstance(values, (float, int, np.generic)) else len(values)
+        if count != len(self.names):
+            raise StateError(f"algorithm {self.algorithm}: output {self.group!r} takes {len(self.names)} values "
+                             f"({', '.join(self.names)}), got {count}")
+        state.values[self.index] = values
+
+
 class Algorithm(abc.ABC):
     """Base class of every algorithm plugin.
 
     Attributes:
         reads: variable names or patterns read each tick.
-        writes: variable names or patterns written each tick.
+        writes: output groups written each tick: a mapping of group name to its variable
+            names or patterns (in the order the values are written), or a sequence of names
+            or patterns, each a group of its own named by itself.
         finite: True for algorithms with a task that ends (a walk); the run stops
             early once every finite algorithm is :meth:`done`.
     """
@@ -32,7 +72,7 @@ class Algorithm(abc.ABC):
     #: Registry name, e.g. ``"posture"``.
     name: ClassVar[str]
     reads: Sequence[str] = ()
-    writes: Sequence[str] = ()
+    writes: Mapping[str, str | Sequence[str]] | Sequence[str] = ()
     finite: bool = False
 
     def __init__(self, platform: Platform):
@@ -43,12 +83,29 @@ class Algorithm(abc.ABC):
         return []
 
     def bind(self, schema: Schema) -> None:
-        """Resolve :attr:`reads` and :attr:`writes`; raise naming a missing variable."""
+        """Resolve :attr:`reads` and every group of :attr:`writes`; raise naming a missing variable."""
+        groups = self.writes if isinstance(self.writes, Mapping) else {w: w for w in self.writes}
         try:
             self.read_index: np.ndarray = schema.resolve(list(self.reads))
-            self.write_index: np.ndarray = schema.resolve(list(self.writes))
+            self._outputs = {group: _resolve(self.name, group, [patterns] if isinstance(patterns, str)
+                                             else list(patterns), schema)
+                             for group, patterns in groups.items()}
         except StateError as exc:
             raise StateError(f"algorithm {self.name}: {exc}") from None
+
+    def output(self, group: str) -> Output:
+        """The bound output group ``group``.
+
+        Raises:
+            StateError: before :meth:`bind`, or no such group (naming the algorithm and its groups).
+        """
+        try:
+            return self._outputs[group]
+        except AttributeError:
+            raise StateError(f"algorithm {self.name}: output {group!r} used before bind()") from None
+        except KeyError:
+            raise StateError(f"algorithm {self.name}: no output group {group!r} "
+                             f"(declared: {', '.join(self._outputs)})") from None
 
     def start(self, state: State) -> None:  # noqa: B027 - optional hook, empty by default
         """Called once after the driver is active and the first read is in ``state``."""
@@ -67,3 +124,11 @@ class Algorithm(abc.ABC):
     def metrics(self) -> dict[str, Any]:
         """Figures for ``summary.json``."""
         return {}
+
+
+def _resolve(algorithm: str, group: str, patterns: list[str], schema: Schema) -> Output:
+    index = schema.resolve(patterns)
+    contiguous = len(index) > 0 and bool(np.all(np.diff(index) == 1))
+    where = slice(int(index[0]), int(index[-1]) + 1) if contiguous else index
+    names = schema.names
+    return Output(algorithm, group, tuple(names[i] for i in index), where)

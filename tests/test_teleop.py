@@ -205,7 +205,7 @@ def test_a_plan_check_rejects_when_dequeued_and_queue_zero_rejects_mid_walk(oper
     end = robot.until(lambda s: s["status"] == "idle" and s["walks"] == 1)
     teleop = robot.teleop
     assert end["stance"] == pytest.approx([0.06, 0.0, 0.0]) and teleop.rejected == 2
-    legs = robot.state.values[teleop.walk.write_index[: len(teleop.walk.plan.joint_names)]]
+    legs = [robot.state[f"joint.{j}.ref"] for j in teleop.walk.plan.joint_names]
     np.testing.assert_array_equal(legs, teleop.walk.plan.joints[-1])  # holds the last stance
     teleop.close()
     with socket.socket() as s:  # close() released the listener

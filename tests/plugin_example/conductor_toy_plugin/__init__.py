@@ -83,4 +83,4 @@ class Wave(Algorithm):
         self.amplitude = amplitude
 
     def step(self, state) -> None:
-        state["joint.J1.ref"] = self.amplitude * math.sin(2 * math.pi * state["time"])
+        self.output("joint.J1.ref").write(state, self.amplitude * math.sin(2 * math.pi * state["time"]))
