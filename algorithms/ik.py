@@ -203,9 +203,10 @@ def _angles(xp, legs: LegGeometry, r0, r1, r2, m01, m02, m11, m12, m20, m21, m22
     knee = xp.arccos(cos_knee)  # Eq. 3.45
     ankle_roll = xp.arctan2(r1, r2)  # Eq. 3.42
     vx, vz = -up * sin_knee, up * cos_knee + low  # hip from ankle in the shin frame, |v| = |r|
-    ankle_pitch = xp.arctan2(vx, vz) - xp.arctan2(r0, across)  # Eq. 3.47–3.49
-    ca, sa = r2 / across, -r1 / across
+    # Eq. 3.47–3.49: the angle of v less the angle of r in the lateral plane, by one arctan2 of the difference
     cos_pitch, sin_pitch = (vz * across + vx * r0) / dist_sq, (vx * across - vz * r0) / dist_sq
+    ankle_pitch = xp.arctan2(sin_pitch, cos_pitch)
+    ca, sa = r2 / across, -r1 / across
     cb = cos_knee * cos_pitch - sin_knee * sin_pitch
     sb = -(sin_knee * cos_pitch + cos_knee * sin_pitch)
     e01, e11, e21 = m01 * ca + m02 * sa, m11 * ca + m12 * sa, m21 * ca + m22 * sa

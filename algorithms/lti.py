@@ -79,4 +79,5 @@ def run_recursion(m: np.ndarray, gain: np.ndarray, inputs: np.ndarray, initial: 
             drive += t[i, j] * w[j, :, :-1]
         lam = t[i, i]
         w[i, :, 1:] = lfilter([1.0], [1.0, -lam], drive, axis=-1, zi=(lam * w0[i])[:, None])[0]
-    return (q @ w.reshape(p, -1)).real.reshape(p, d, steps + 1)
+    w = w.reshape(p, -1)  # Re(Q W) by a real product: a complex one of this shape goes to a threaded BLAS
+    return (np.concatenate([q.real, -q.imag], axis=1) @ np.concatenate([w.real, w.imag])).reshape(p, d, steps + 1)
