@@ -1,40 +1,58 @@
-"""Walking benchmark: planning cost, IK throughput, and the thesis comparisons of sections 3.7 and 4.1.
+"""Walking benchmark: planning against Drake's ZmpPlanner, the online tick, IK throughput, section 4.1.
 
-    python bench/walking.py [--platform mini_hubo] [--repeat 3]
+    python bench/walking.py [--platform mini_hubo] [--repeat 9]
 
-1. Planning a 20-step walk at 200 Hz: the offline plan (``plan_walk``: footholds,
-   reference ZMP, preview-control CoM, swing feet, analytic IK over every sample)
-   next to the online mode (``Walking(online=True)``: preview control and IK one
-   tick at a time), summed over the same walk; the online per-tick cost against
-   the 5 ms control period.
-2. IK throughput (samples/s) of the analytic vector IK (Eq. 3.42–3.50, vectorized)
-   next to a damped-least-squares numeric IK on pinocchio, over the same
-   621-sample stretch of a walk (thesis section 3.7: 0.042 s vs 0.095 s), with the
-   largest joint difference between the two solutions.
-3. Section 4.1: peak forward linear momentum of the cycloid CoM (Eq. 3.35) and of
-   the preview-control CoM (Eq. 3.28) for the same period and a stride of one third
-   of the leg length (the thesis reports a ratio of 2/3).
+Every ratio is two figures measured in this run, interleaved, with the same
+repetitions and the same statistic (the median of ``--repeat`` runs), and every
+figure is printed with the machine's load average (``os.getloadavg``): on a
+loaded machine the absolute times are inflated, the lead reruns on a quiet one.
 
-Times are the best of ``--repeat`` runs (``time.perf_counter``).
+1. Planning the walking script's default walk (``scripts/walk.py``: ``walk_params``
+   with 20 steps and ``fit_com_height``, as ``build()`` resolves them, 200 Hz, flat
+   ground): ``plan_walk`` and each of its stages (``plan_walk(timings=...)``), and
+   the script's whole ``build()`` (which plans up to 18 times in ``fit_com_height``).
+2. The CoM planner against Drake's ``pydrake.planning.ZmpPlanner`` on the same ZMP
+   reference (first-order hold through the plan's samples), same dt: ours is
+   ``preview_gains`` + ``preview_plan`` (Riccati solution and the CoM at every
+   sample), Drake's ``Plan()`` + the CoM at every sample (``vector_values``, its
+   fastest sampling). The two solve the LIPM tracking problem differently (discrete
+   jerk preview, Eq. 3.28, vs the continuous closed form of Tedrake et al. 2015), so
+   their CoMs differ: the largest difference is printed, not asserted. Skipped,
+   with the reason, when ``pydrake`` is missing (``pip install -e '.[peers]'``).
+3. The online tick: every ``Walking(online=True).step()`` of the whole walk timed,
+   median and p99, for the preview and the combined planner, against the period.
+4. IK throughput of the analytic vector IK (Eq. 3.42–3.50, vectorized) against a
+   damped-least-squares IK on pinocchio over the same 621 samples of the walk
+   (thesis section 3.7: 0.042 s vs 0.095 s), with the largest joint difference.
+5. Section 4.1: peak forward linear momentum of the cycloid CoM (Eq. 3.35) and the
+   preview-control CoM (Eq. 3.28), stride one third of the leg (thesis: ratio 2/3).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from conductor.config import load_config
 from conductor.model import RobotModel
 from conductor.runtime import load_platform
+from conductor.script import ScriptContext, load_script
 from conductor.state import Schema, State
+from conductor.world import Terrain
+from conductor_algorithms import preview
 from conductor_algorithms.ik import LEG_JOINTS, rot_z, rpy, solve_legs
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_algorithms.walk_plan import plan_walk
 from conductor_algorithms.walking import Walking
 
-RATE = 200.0
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "walk.py"
 SAMPLES = 621
 #: Damped least squares: damping λ², convergence tolerance on the foot pose error, iteration cap.
 DLS_DAMPING = 1e-6
@@ -42,54 +60,124 @@ DLS_TOLERANCE = 1e-9
 DLS_ITERATIONS = 50
 
 
-def best(fn, repeat: int) -> tuple[float, object]:
-    """Smallest wall time of ``repeat`` calls of ``fn`` and its last result."""
-    times, out = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - start)
-    return min(times), out
+def load() -> str:
+    """The 1-minute load average, for every printed figure."""
+    return f"load {os.getloadavg()[0]:.2f}"
 
 
-def walk_params(platform, planner: str = "preview", stride_per_leg: float = 0.25) -> WalkParams:
-    """A 20-step forward walk with the stride a fraction of the leg length."""
-    leg = platform.legs.thigh + platform.legs.shin
-    return WalkParams(planner=planner, steps=20, stride=stride_per_leg * leg, ssp=0.8, dsp=0.2,
-                      stand_before=1.6, stand_after=1.6)
-
-
-def online_walk(platform, params: WalkParams, com_offset) -> float:
-    """Wall time of stepping ``Walking(online=True)`` through the whole walk [s]."""
-    walking = Walking(platform, params, online=True, com_offset=com_offset, rate=RATE)
-    schema = Schema.for_platform(platform, walking.outputs())
-    walking.bind(schema)
-    state = State(schema)
-    state["time"] = 0.0
-    walking.start(state)
-    n = len(walking.plan)
+def timed(fn) -> tuple[float, object]:
+    """Wall time of one call of ``fn`` [s] and its result."""
     start = time.perf_counter()
-    for k in range(n):
-        state["time"] = k / RATE
-        walking.step(state)
-    return time.perf_counter() - start
+    out = fn()
+    return time.perf_counter() - start, out
 
 
-def planning(platform, repeat: int) -> None:
-    """Section 1 of the module docstring."""
-    model = RobotModel(platform)
-    offset = tuple(model.com(platform.home_pose()))
-    robot = WalkingRobot.from_platform(platform, offset, RATE)
-    params = walk_params(platform)
-    offline, plan = best(lambda: plan_walk(params, robot), repeat)
-    online, _ = best(lambda: online_walk(platform, params, offset), repeat)
-    n = len(plan)
-    tick = online / n
-    print(f"planning a 20-step walk at {RATE:g} Hz ({n} samples, preview planner), {platform.name}:")
-    print(f"  offline plan_walk              {offline * 1e3:9.1f} ms  ({offline / n * 1e6:6.1f} us/sample)")
-    print(f"  online, summed over the walk   {online * 1e3:9.1f} ms  ({tick * 1e6:6.1f} us/tick)")
-    print(f"  ratio online / offline         {online / offline:9.2f}")
-    print(f"  online tick / control period   {tick * RATE:9.4f}  (period {1e3 / RATE:g} ms)")
+def interleaved(fns: dict, repeat: int) -> dict[str, float]:
+    """Median wall time [s] of ``repeat`` calls of each function, the calls taken in turn."""
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            times[name].append(timed(fn)[0])
+    return {name: float(np.median(t)) for name, t in times.items()}
+
+
+def script_walk(platform_name: str):
+    """The walking script's default 20-step walk: (its config, WalkParams, WalkingRobot, CoM offset)."""
+    module = load_script(SCRIPT)
+    config = load_config(ROOT / "configs" / f"{platform_name}_mujoco.yaml", ["script.steps=20"])
+    platform = load_platform(platform_name)
+    params = module.walk_params(module.Params(steps=20), platform, config.safety.ramp_time)
+    offset = tuple(module.com_offset(platform))
+    robot = WalkingRobot.from_platform(platform, offset, config.loop.rate)
+    return config, module.fit_com_height(params, robot, platform, config.world.terrain), robot, offset
+
+
+def planning(platform_name: str, repeat: int) -> None:
+    """Sections 1 and 2 of the module docstring."""
+    config, walk, robot, _ = script_walk(platform_name)
+    terrain = config.world.terrain
+    stages: list[dict[str, float]] = []
+
+    def plan():
+        stages.append({})
+        return plan_walk(walk, robot, terrain, timings=stages[-1])
+
+    def build():
+        platform = load_platform(platform_name)
+        ctx = ScriptContext(platform=platform, config=config, period=1.0 / config.loop.rate)
+        load_script(SCRIPT).build(ctx)
+
+    result = plan()
+    n = len(result)
+    ref = result.zmp_ref
+
+    def ours():
+        return preview.preview_plan(ref, preview.preview_gains(robot.dt, result.com_height, walk.preview))
+
+    fns = {"plan_walk": plan, "build": build, "ours": ours}
+    peer = drake_peer(result)
+    if isinstance(peer, str):
+        print(f"\nDrake ZmpPlanner skipped: {peer}")
+    else:
+        fns["drake"] = peer
+    median = interleaved(fns, repeat)
+    print(f"\nplanning the script's 20-step walk at {1.0 / robot.dt:g} Hz ({n} samples, {walk.planner} planner, "
+          f"com_height {result.com_height:.4f} m), {platform_name}, median of {repeat}, {load()}:")
+    print(f"  plan_walk                      {median['plan_walk'] * 1e3:8.2f} ms  ({median['plan_walk'] / n * 1e6:.2f} "
+          f"us/sample; goal 5 ms)")
+    for stage in stages[0]:
+        print(f"    {stage:28s} {np.median([s[stage] for s in stages]) * 1e3:8.3f} ms")
+    print(f"  script build() (fit_com_height + Walking)  {median['build'] * 1e3:8.2f} ms")
+    print(f"  CoM planner: preview_gains + preview_plan   {median['ours'] * 1e3:8.2f} ms")
+    if "drake" in median:
+        com = ours()[:, 0]
+        drake_com = peer()
+        print(f"  Drake ZmpPlanner: Plan() + CoM at {n} samples {median['drake'] * 1e3:8.2f} ms")
+        print(f"  ratio Drake / CoM planner      {median['drake'] / median['ours']:8.1f}x  (goal 5x)  {load()}")
+        print(f"  ratio Drake / whole plan_walk  {median['drake'] / median['plan_walk']:8.1f}x")
+        print(f"  largest CoM difference, ours vs Drake: {np.max(np.abs(com - drake_com)) * 1e3:.2f} mm "
+              f"(different problems: discrete jerk preview vs Drake's continuous LQR, Qy = I, R = 0.1 I)")
+
+
+def drake_peer(plan):
+    """A callable running Drake's ZmpPlanner on the plan's ZMP reference, or why it cannot."""
+    try:
+        from pydrake.planning import ZmpPlanner
+        from pydrake.trajectories import PiecewisePolynomial
+    except ImportError as exc:
+        return f"pydrake is not installed ({exc}); pip install -e '.[peers]'"
+    zmp = PiecewisePolynomial.FirstOrderHold(plan.t, plan.zmp_ref.T)
+    start = np.concatenate([plan.zmp_ref[0], [0.0, 0.0]])  # at rest over the first reference, as ours
+    times = plan.t
+
+    def run() -> np.ndarray:
+        planner = ZmpPlanner()
+        planner.Plan(zmp, start, plan.com_height)
+        return planner.get_nominal_com().vector_values(times).T
+
+    return run
+
+
+def online(platform_name: str) -> None:
+    """Section 3 of the module docstring."""
+    config, walk, robot, offset = script_walk(platform_name)
+    platform = load_platform(platform_name)
+    for planner in ("preview", "combined"):
+        walking = Walking(platform, replace(walk, planner=planner), config.world.terrain,
+                          online=True, com_offset=offset, rate=1.0 / robot.dt)
+        state = State(Schema.for_platform(platform, walking.outputs()))
+        walking.bind(state.schema)
+        state["time"] = 0.0
+        walking.start(state)
+        ticks = np.empty(len(walking.plan))
+        for k in range(len(ticks)):
+            state["time"] = k * robot.dt
+            started = time.perf_counter()
+            walking.step(state)
+            ticks[k] = time.perf_counter() - started
+        print(f"  online tick, {planner:8s}: median {np.median(ticks) * 1e6:6.1f} us, p99 "
+              f"{np.percentile(ticks, 99) * 1e6:7.1f} us over {len(ticks)} ticks (goal 50 us; period "
+              f"{robot.dt * 1e3:g} ms)  {load()}")
 
 
 def numeric_ik(model: RobotModel, platform, pelvis, pelvis_rot, feet, q0: np.ndarray) -> np.ndarray:
@@ -123,41 +211,46 @@ def numeric_ik(model: RobotModel, platform, pelvis, pelvis_rot, feet, q0: np.nda
     return out
 
 
-def ik_throughput(platform, repeat: int) -> None:
-    """Section 2 of the module docstring."""
+def ik_throughput(platform_name: str, repeat: int) -> None:
+    """Section 4 of the module docstring."""
+    config, walk, robot, _ = script_walk(platform_name)
+    platform = load_platform(platform_name)
     model = RobotModel(platform)
-    offset = tuple(model.com(platform.home_pose()))
-    plan = plan_walk(walk_params(platform), WalkingRobot.from_platform(platform, offset, RATE))
+    plan = plan_walk(walk, robot, config.world.terrain)
     start = int(np.flatnonzero(plan.step >= 0)[0])
     idx = np.arange(start, start + SAMPLES)
     rot = rpy(*plan.pelvis_rpy[idx].T)
     lrot, rrot = rot_z(plan.lfoot[idx, 3]), rot_z(plan.rfoot[idx, 3])
     args = (platform.legs, plan.pelvis[idx], rot, plan.lfoot[idx, :3], lrot, plan.rfoot[idx, :3], rrot)
-    analytic_time, analytic = best(lambda: solve_legs(*args), repeat)
     feet = [((plan.lfoot[i, :3], lrot[k]), (plan.rfoot[i, :3], rrot[k])) for k, i in enumerate(idx)]
-    numeric_time, numeric = best(lambda: numeric_ik(model, platform, plan.pelvis[idx], rot, feet, plan.joints[start]),
-                                 max(1, repeat // 2))
-    diff = float(np.max(np.abs(numeric - analytic)))
-    print(f"\nleg IK over {SAMPLES} samples of the walk, {platform.name} (thesis section 3.7: 0.042 s vs 0.095 s):")
-    print(f"  analytic vector IK (vectorized)   {analytic_time:8.4f} s  {SAMPLES / analytic_time:12.0f} samples/s")
-    print(f"  pinocchio damped least squares    {numeric_time:8.4f} s  {SAMPLES / numeric_time:12.0f} samples/s")
-    print(f"  throughput ratio analytic / DLS   {numeric_time / analytic_time:8.1f}")
+    fns = {"analytic": lambda: solve_legs(*args),
+           "dls": lambda: numeric_ik(model, platform, plan.pelvis[idx], rot, feet, plan.joints[start])}
+    median = interleaved(fns, repeat)
+    diff = float(np.max(np.abs(fns["dls"]() - fns["analytic"]())))
+    print(f"\nleg IK over {SAMPLES} samples of the walk, {platform_name}, median of {repeat} each, {load()} "
+          "(thesis section 3.7: 0.042 s vs 0.095 s):")
+    print(f"  analytic vector IK (vectorized)   {median['analytic']:8.4f} s  {SAMPLES / median['analytic']:12.0f} "
+          "samples/s")
+    print(f"  pinocchio damped least squares    {median['dls']:8.4f} s  {SAMPLES / median['dls']:12.0f} samples/s")
+    print(f"  throughput ratio analytic / DLS   {median['dls'] / median['analytic']:8.1f}")
     print(f"  largest joint difference          {diff:8.2e} rad")
 
 
-def momentum(platform) -> None:
-    """Section 3 of the module docstring."""
+def momentum(platform_name: str) -> None:
+    """Section 5 of the module docstring."""
+    platform = load_platform(platform_name)
     model = RobotModel(platform)
-    offset = tuple(model.com(platform.home_pose()))
-    robot = WalkingRobot.from_platform(platform, offset, RATE)
+    robot = WalkingRobot.from_platform(platform, tuple(model.com(platform.home_pose())), 200.0)
+    stride = (platform.legs.thigh + platform.legs.shin) / 3.0
     peaks = {}
     for planner in ("cycloid", "preview"):
-        plan = plan_walk(walk_params(platform, planner, stride_per_leg=1.0 / 3.0), robot)
+        params = WalkParams(planner=planner, steps=20, stride=stride, ssp=0.8, dsp=0.2, stand_before=1.6,
+                            stand_after=1.6)
+        plan = plan_walk(params, robot, Terrain())
         walking = (plan.step >= 1) & (plan.step < plan.n_steps - 1)  # steady steps: not the first or closing
         velocity = np.gradient(plan.com[:, 0], plan.dt)
         peaks[planner] = model.total_mass * float(np.max(np.abs(velocity[walking])))
-    stride = (platform.legs.thigh + platform.legs.shin) / 3.0
-    print(f"\npeak forward linear momentum, stride {stride:.3f} m (leg / 3), SSP 0.8 s + DSP 0.2 s, {platform.name}:")
+    print(f"\npeak forward linear momentum, stride {stride:.3f} m (leg / 3), SSP 0.8 s + DSP 0.2 s, {platform_name}:")
     print(f"  cycloid (W = 1)   {peaks['cycloid']:8.3f} kg m/s")
     print(f"  preview control   {peaks['preview']:8.3f} kg m/s")
     print(f"  ratio             {peaks['cycloid'] / peaks['preview']:8.3f}  (thesis: 2/3)")
@@ -166,12 +259,13 @@ def momentum(platform) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--platform", default="mini_hubo", help="registered platform (mini_hubo, hubo2, drc_hubo)")
-    parser.add_argument("--repeat", type=int, default=3, help="runs per timing; the best is printed")
+    parser.add_argument("--repeat", type=int, default=9, help="runs per timing, both sides; the median is printed")
     args = parser.parse_args()
-    platform = load_platform(args.platform)
-    planning(platform, args.repeat)
-    ik_throughput(platform, args.repeat)
-    momentum(platform)
+    print(f"{time.strftime('%Y-%m-%d %H:%M')}, {args.platform}, {load()}")
+    planning(args.platform, args.repeat)
+    online(args.platform)
+    ik_throughput(args.platform, args.repeat)
+    momentum(args.platform)
 
 
 if __name__ == "__main__":
