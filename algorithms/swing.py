@@ -43,9 +43,9 @@ def swing_height(s: np.ndarray, z_lift: np.ndarray, z_land: np.ndarray, apex: np
     Eq. 3.41): ``z_land + (apex - z_land) (1 - c(2s - 1))``, with ``c`` the cycloid progress.
     """
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    rise = z_lift + (apex - z_lift) * cycloid_progress(2.0 * s)
-    fall = z_land + (apex - z_land) * (1.0 - cycloid_progress(2.0 * s - 1.0))
-    return np.where(s < 0.5, rise, fall)
+    rising = s < 0.5
+    c = cycloid_progress(np.where(rising, 2.0 * s, 2.0 * s - 1.0))  # one cycloid per sample, of its half
+    return np.where(rising, z_lift + (apex - z_lift) * c, z_land + (apex - z_land) * (1.0 - c))
 
 
 def foot_trajectories(timeline: Timeline, steps: StepTable, lift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,13 +1,15 @@
 """The walking algorithm: plays a :class:`~conductor_algorithms.walk_plan.WalkPlan` tick by tick.
 
 The plan is made when the algorithm is built, so bad parameters are rejected
-before the robot moves. Each tick writes the twelve leg joint references and
-the plan's state variables (``plan.zmp.*``, ``plan.com.*``, ``plan.lfoot.*``,
-``plan.rfoot.*``, ``plan.support``) for recording and dashboards. In online
-mode the horizontal CoM comes from :class:`~conductor_algorithms.preview.OnlinePreview`
-one tick at a time (fed the reference ZMP ``N_L`` ticks ahead, Eq. 3.28) and the
-legs are solved for that tick only; the offline plan supplies the footholds,
-the swing feet and the vertical CoM.
+before the robot moves. Each tick writes its output groups by name: ``legs``
+(the twelve leg joint references, in :data:`~conductor_algorithms.ik.LEG_JOINTS`
+order) and the plan's state variables (:data:`PLAN_OUTPUTS`: ``plan.zmp``,
+``plan.com``, ``plan.lfoot``, ``plan.rfoot``, ``plan.support``) for recording and
+dashboards. In online mode the horizontal CoM comes from
+:class:`~conductor_algorithms.preview.OnlinePreview` one tick at a time (fed the
+reference ZMP ``N_L`` ticks ahead, Eq. 3.28) and the legs are solved for that tick
+only (:class:`~conductor_algorithms.ik.PlannedLegs`); the offline plan supplies the
+footholds, the swing feet, the pelvis orientation and the vertical CoM.
 """
 
 from __future__ import annotations
