@@ -173,7 +173,7 @@ class PlannedLegs:
 #: Entries (row, column) of ``R_pelvisᵀ R_foot`` that :func:`_angles` uses.
 _M_ENTRIES = ((0, 1), (0, 2), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2))
 #: The functions of :func:`_angles` on Python floats.
-_FLOAT_MATH = SimpleNamespace(sqrt=math.sqrt, arccos=math.acos, arctan2=math.atan2, hypot=math.hypot)
+_FLOAT_MATH = SimpleNamespace(sqrt=math.sqrt, arccos=math.acos, arctan2=math.atan2)
 
 
 def _hip_offset(legs: LegGeometry, side: str) -> np.ndarray:
@@ -197,8 +197,8 @@ def _angles(xp, legs: LegGeometry, r0, r1, r2, m01, m02, m11, m12, m20, m21, m22
     knee triangle (whose hip-ankle side is ``|r|``), not from the angles.
     """
     up, low = legs.thigh, legs.shin
-    across = xp.hypot(r1, r2)
-    dist_sq = r0 * r0 + across * across
+    across_sq = r1 * r1 + r2 * r2
+    across, dist_sq = xp.sqrt(across_sq), r0 * r0 + across_sq
     sin_knee = xp.sqrt(1.0 - cos_knee * cos_knee)
     knee = xp.arccos(cos_knee)  # Eq. 3.45
     ankle_roll = xp.arctan2(r1, r2)  # Eq. 3.42
@@ -213,7 +213,7 @@ def _angles(xp, legs: LegGeometry, r0, r1, r2, m01, m02, m11, m12, m20, m21, m22
     lean = m21 * sa - m22 * ca
     e20, e22 = m20 * cb + lean * sb, m20 * sb - lean * cb
     hip_yaw = xp.arctan2(-e01, e11)  # Eq. 3.50: R_z(θ₆) R_x(θ₄) R_y(θ₅)
-    hip_roll = xp.arctan2(e21, xp.hypot(e01, e11))
+    hip_roll = xp.arctan2(e21, xp.sqrt(e01 * e01 + e11 * e11))
     hip_pitch = xp.arctan2(-e20, e22)
     return hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll
 

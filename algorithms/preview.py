@@ -107,8 +107,14 @@ def preview_gains(dt: float, com_height: float, params: PreviewParams | None = N
     n_l = int(round(params.horizon / dt))
     gp = np.empty(n_l)
     gp[:1] = -k[0]
-    if n_l > 1:  # X(1) .. X(N_L - 1) of X(j) = Ã_cᵀ X(j-1)
-        x = run_recursion(ac.T, np.zeros((4, 1)), np.zeros((1, 1, n_l - 2)), -ac.T @ p[:, :1])[:, 0]
+    if n_l > 1:  # X(1) .. X(N_L - 1) of X(j) = Ã_cᵀ X(j-1), the columns doubled each step
+        x = np.empty((4, n_l - 1))
+        x[:, 0] = -ac.T @ p[:, 0]
+        filled, power = 1, ac.T
+        while filled < n_l - 1:
+            take = min(filled, n_l - 1 - filled)
+            x[:, filled : filled + take] = power @ x[:, :take]
+            filled, power = filled + take, power @ power
         gp[1:] = inv * (bt[:, 0] @ x)
     return PreviewGains(dt, com_height, a, b, c, float(k[0]), k[1:].copy(), gp)
 
