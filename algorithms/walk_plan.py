@@ -111,7 +111,8 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
         terrain: ground for foothold heights and obstacles; flat when ``None``.
         start: walking-frame pose (x, y, yaw) between the feet at the start.
         gravity: ``g`` [m/s²].
-        timings: if given, receives the wall time of each stage [s] (``bench/walking.py``).
+        timings: if given, receives the CPU time of this thread in each stage [s] (``bench/walking.py``;
+            unlike wall time it does not count the time the thread waits for a core).
 
     Raises:
         ConfigError: a parameter the robot cannot walk with (named in the message), including
@@ -176,15 +177,15 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
 
 
 class _Stopwatch:
-    """Wall time since the previous lap, added to ``timings[stage]`` [s]; does nothing without ``timings``."""
+    """Thread CPU time since the previous lap, added to ``timings[stage]`` [s]; nothing without ``timings``."""
 
     def __init__(self, timings: dict[str, float] | None):
         self.timings = timings
-        self.last = time.perf_counter()
+        self.last = time.thread_time()
 
     def __call__(self, stage: str) -> None:
         if self.timings is not None:
-            now = time.perf_counter()
+            now = time.thread_time()
             self.timings[stage] = self.timings.get(stage, 0.0) + now - self.last
             self.last = now
 

@@ -65,20 +65,29 @@ def load() -> str:
     return f"load {os.getloadavg()[0]:.2f}"
 
 
-def timed(fn) -> tuple[float, object]:
-    """Wall time of one call of ``fn`` [s] and its result."""
-    start = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - start, out
+def interleaved(fns: dict, repeat: int) -> dict[str, tuple[float, float]]:
+    """Median (wall, thread CPU) time [s] of ``repeat`` calls of each function, the calls taken in turn.
 
-
-def interleaved(fns: dict, repeat: int) -> dict[str, float]:
-    """Median wall time [s] of ``repeat`` calls of each function, the calls taken in turn."""
-    times: dict[str, list[float]] = {name: [] for name in fns}
+    The CPU time of the calling thread leaves out the time it waited for a core: on a loaded
+    machine it is the closer estimate of a quiet machine's wall time.
+    """
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in fns}
     for _ in range(repeat):
         for name, fn in fns.items():
-            times[name].append(timed(fn)[0])
-    return {name: float(np.median(t)) for name, t in times.items()}
+            wall, cpu = time.perf_counter(), time.thread_time()
+            fn()
+            times[name].append((time.perf_counter() - wall, time.thread_time() - cpu))
+    return {name: tuple(np.median(np.array(t), axis=0)) for name, t in times.items()}
+
+
+def ms(figure: tuple[float, float]) -> str:
+    """A (wall, CPU) median as text."""
+    return f"{figure[0] * 1e3:8.2f} ms wall, {figure[1] * 1e3:7.2f} ms CPU"
+
+
+def ratio(slow: tuple[float, float], fast: tuple[float, float]) -> str:
+    """Both ratios of two (wall, CPU) medians."""
+    return f"{slow[0] / fast[0]:6.1f}x wall, {slow[1] / fast[1]:6.1f}x CPU"
 
 
 def script_walk(platform_name: str):
@@ -123,20 +132,18 @@ def planning(platform_name: str, repeat: int) -> None:
     median = interleaved(fns, repeat)
     print(f"\nplanning the script's 20-step walk at {1.0 / robot.dt:g} Hz ({n} samples, {walk.planner} planner, "
           f"com_height {result.com_height:.4f} m), {platform_name}, median of {repeat}, {load()}:")
-    print(f"  plan_walk                      {median['plan_walk'] * 1e3:8.2f} ms  ({median['plan_walk'] / n * 1e6:.2f} "
-          f"us/sample; goal 5 ms)")
+    print(f"  plan_walk                                  {ms(median['plan_walk'])}  (goal 5 ms)")
     for stage in stages[0]:
-        print(f"    {stage:28s} {np.median([s[stage] for s in stages]) * 1e3:8.3f} ms")
-    print(f"  script build() (fit_com_height + Walking)  {median['build'] * 1e3:8.2f} ms")
-    print(f"  CoM planner: preview_gains + preview_plan   {median['ours'] * 1e3:8.2f} ms")
+        print(f"    {stage:12s} {np.median([s[stage] for s in stages]) * 1e3:7.3f} ms CPU")
+    print(f"  script build() (fit_com_height + Walking)  {ms(median['build'])}")
+    print(f"  CoM planner: preview_gains + preview_plan  {ms(median['ours'])}")
     if "drake" in median:
-        com = ours()[:, 0]
-        drake_com = peer()
-        print(f"  Drake ZmpPlanner: Plan() + CoM at {n} samples {median['drake'] * 1e3:8.2f} ms")
-        print(f"  ratio Drake / CoM planner      {median['drake'] / median['ours']:8.1f}x  (goal 5x)  {load()}")
-        print(f"  ratio Drake / whole plan_walk  {median['drake'] / median['plan_walk']:8.1f}x")
-        print(f"  largest CoM difference, ours vs Drake: {np.max(np.abs(com - drake_com)) * 1e3:.2f} mm "
-              f"(different problems: discrete jerk preview vs Drake's continuous LQR, Qy = I, R = 0.1 I)")
+        com, drake_com = ours()[:, 0], peer()
+        print(f"  Drake ZmpPlanner: Plan() + CoM, {n} samples {ms(median['drake'])}")
+        print(f"  Drake / CoM planner   {ratio(median['drake'], median['ours'])}  (goal 5x)  {load()}")
+        print(f"  Drake / plan_walk     {ratio(median['drake'], median['plan_walk'])}")
+        print(f"  largest CoM difference, ours vs Drake: {np.max(np.abs(com - drake_com)) * 1e3:.2f} mm (different "
+              "problems: discrete jerk preview vs Drake's continuous LQR with its defaults Qy = I, R = 0.1 I)")
 
 
 def drake_peer(plan):
@@ -169,14 +176,15 @@ def online(platform_name: str) -> None:
         walking.bind(state.schema)
         state["time"] = 0.0
         walking.start(state)
-        ticks = np.empty(len(walking.plan))
+        ticks = np.empty((len(walking.plan), 2))
         for k in range(len(ticks)):
             state["time"] = k * robot.dt
-            started = time.perf_counter()
+            wall, cpu = time.perf_counter(), time.thread_time()
             walking.step(state)
-            ticks[k] = time.perf_counter() - started
-        print(f"  online tick, {planner:8s}: median {np.median(ticks) * 1e6:6.1f} us, p99 "
-              f"{np.percentile(ticks, 99) * 1e6:7.1f} us over {len(ticks)} ticks (goal 50 us; period "
+            ticks[k] = time.perf_counter() - wall, time.thread_time() - cpu
+        median, p99 = np.median(ticks, axis=0) * 1e6, np.percentile(ticks, 99, axis=0) * 1e6
+        print(f"  online tick, {planner:8s}: median {median[0]:5.1f} us wall ({median[1]:5.1f} CPU), p99 "
+              f"{p99[0]:6.1f} us wall ({p99[1]:5.1f} CPU) over {len(ticks)} ticks (goal 50 us; period "
               f"{robot.dt * 1e3:g} ms)  {load()}")
 
 
@@ -229,10 +237,9 @@ def ik_throughput(platform_name: str, repeat: int) -> None:
     diff = float(np.max(np.abs(fns["dls"]() - fns["analytic"]())))
     print(f"\nleg IK over {SAMPLES} samples of the walk, {platform_name}, median of {repeat} each, {load()} "
           "(thesis section 3.7: 0.042 s vs 0.095 s):")
-    print(f"  analytic vector IK (vectorized)   {median['analytic']:8.4f} s  {SAMPLES / median['analytic']:12.0f} "
-          "samples/s")
-    print(f"  pinocchio damped least squares    {median['dls']:8.4f} s  {SAMPLES / median['dls']:12.0f} samples/s")
-    print(f"  throughput ratio analytic / DLS   {median['dls'] / median['analytic']:8.1f}")
+    for name, label in (("analytic", "analytic vector IK (vectorized)"), ("dls", "pinocchio damped least squares")):
+        print(f"  {label:32s} {ms(median[name])}  {SAMPLES / median[name][1]:10.0f} samples/s CPU")
+    print(f"  throughput analytic / DLS        {ratio(median['dls'], median['analytic'])}")
     print(f"  largest joint difference          {diff:8.2e} rad")
 
 
