@@ -2,9 +2,9 @@
 
 The CoM jerk ``u`` drives the discrete cart-table model (Eq. 3.19–3.22). The
 controller minimizes Eq. 3.23 over the augmented incremental state of Eq.
-3.24–3.27; the Riccati solution (:func:`~conductor_algorithms.lti.solve_dare`) gives the integral gain ``G_i``,
-the state gain ``G_x`` and the preview gains ``G_p(j)`` of the control law
-Eq. 3.28::
+3.24–3.27; the Riccati solution (:func:`~conductor_algorithms.lti.solve_dare`)
+gives the integral gain ``G_i``, the state gain ``G_x`` and the preview gains
+``G_p(j)`` of the control law Eq. 3.28::
 
     u(k) = -G_i Σ_{i<=k} e(i) - G_x x(k) - Σ_{j=1..N_L} G_p(j) p_ref(k + j)
 
@@ -14,9 +14,10 @@ Two modes share the gains: :func:`preview_plan` runs a whole reference offline,
 filter: the preview sums are a correlation of the reference with ``G_p`` (by FFT),
 and the closed loop of the integral error and the CoM state is a 4-state
 recursion run by :func:`conductor_algorithms.lti.run_recursion` (compiled
-first-order filters in the Schur basis). Both give today's per-sample loop to
-rounding (``tests/preview_reference.py`` keeps that loop; the planning test
-compares the two within 1e-9 m), in a fraction of its time (``docs/performance.md``).
+first-order filters in the Schur basis). That reproduces the per-sample loop it
+replaced to rounding (``tests/preview_reference.py`` keeps the loop, and
+``tests/test_walking_plan_reference.py`` holds the CoM within 1e-9 m of it) in a
+fraction of its time (``docs/performance.md``).
 """
 
 from __future__ import annotations
