@@ -82,6 +82,21 @@ class PreviewGains:
         return len(self.gp)
 
 
+def augmented_system(a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                     params: PreviewParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The incremental system and weights of Eq. 3.24–3.27 from the cart table ``A, B, C``.
+
+    Returns:
+        ``Ã`` (4, 4), ``B̃`` (4, 1), ``Q = diag(Q_e, Q_x I₃)``, ``R`` (1, 1).
+    """
+    at = np.zeros((4, 4))
+    at[0, 0] = 1.0
+    at[0, 1:] = c @ a
+    at[1:, 1:] = a
+    bt = np.concatenate([[c @ b], b])[:, None]
+    return at, bt, np.diag([params.qe, params.qx, params.qx, params.qx]), np.array([[params.r]])
+
+
 def preview_gains(dt: float, com_height: float, params: PreviewParams | None = None,
                   gravity: float = GRAVITY) -> PreviewGains:
     """Solve the DARE of the augmented system Eq. 3.24–3.27 and return the gains of Eq. 3.28.
@@ -94,13 +109,7 @@ def preview_gains(dt: float, com_height: float, params: PreviewParams | None = N
     if dt <= 0 or com_height <= 0:
         raise ValueError(f"preview_gains: dt {dt} and com_height {com_height} must be positive")
     a, b, c = cart_table(dt, com_height, gravity)
-    at = np.zeros((4, 4))
-    at[0, 0] = 1.0
-    at[0, 1:] = c @ a
-    at[1:, 1:] = a
-    bt = np.concatenate([[c @ b], b])[:, None]
-    q = np.diag([params.qe, params.qx, params.qx, params.qx])
-    r = np.array([[params.r]])
+    at, bt, q, r = augmented_system(a, b, c, params)
     p = solve_dare(at, bt, q, r)
     inv = 1.0 / float(params.r + (bt.T @ p @ bt)[0, 0])
     k = inv * (bt.T @ p @ at).ravel()

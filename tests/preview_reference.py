@@ -1,4 +1,5 @@
-"""The preview controller as first written: scipy's DARE and Eq. 3.28 one sample at a time.
+"""The preview controller as first written: scipy's DARE and Eq. 3.28 one sample at a time
+(only the augmented system of Eq. 3.24–3.27 is shared with the library).
 
 Slow and plainly correct, kept here (not in the library) as the reference the vectorized
 planner must reproduce (``test_walking_plan_speed.py``).
@@ -10,7 +11,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from conductor_algorithms.lipm import GRAVITY, cart_table
-from conductor_algorithms.preview import PreviewGains, PreviewParams
+from conductor_algorithms.preview import PreviewGains, PreviewParams, augmented_system
 
 
 def reference_gains(dt: float, com_height: float, params: PreviewParams | None = None,
@@ -18,13 +19,8 @@ def reference_gains(dt: float, com_height: float, params: PreviewParams | None =
     """Gains of Eq. 3.28 from scipy's DARE, the preview gains by their recursion one at a time."""
     params = params or PreviewParams()
     a, b, c = cart_table(dt, com_height, gravity)
-    at = np.zeros((4, 4))
-    at[0, 0] = 1.0
-    at[0, 1:] = c @ a
-    at[1:, 1:] = a
-    bt = np.concatenate([[c @ b], b])[:, None]
-    q = np.diag([params.qe, params.qx, params.qx, params.qx])
-    p = solve_discrete_are(at, bt, q, np.array([[params.r]]))
+    at, bt, q, r = augmented_system(a, b, c, params)
+    p = solve_discrete_are(at, bt, q, r)
     inv = 1.0 / float(params.r + (bt.T @ p @ bt)[0, 0])
     k = inv * (bt.T @ p @ at).ravel()
     ac = at - bt @ k[None, :]
