@@ -8,6 +8,7 @@ Commands::
     conductor check CONFIG [--set k=v ...]   validate a config without running
     conductor run CONFIG SCRIPT [--set k=v ...] [--out DIR] [--quiet]
     conductor emulate NAME [ARGS ...]        start a wire emulator (dynamixel, hubo-can)
+    conductor campaign SPEC [--address A] [--workers N] [--out DIR] [--quiet]   many seeded runs
 
 Exit status: 0 success, 1 the run ended early (fall, fault, e-stop), 2 bad input.
 """
@@ -19,6 +20,7 @@ import sys
 from pathlib import Path
 
 from conductor import registry
+from conductor.campaign import cli as campaign_cli
 from conductor.config import load_config
 from conductor.errors import ConductorError
 
@@ -79,6 +81,7 @@ def parser() -> argparse.ArgumentParser:
     e = sub.add_parser("emulate", help="start a wire-level hardware emulator")
     e.add_argument("name", help="emulator name (conductor emulators lists them)")
     e.add_argument("args", nargs=argparse.REMAINDER, help="emulator arguments (NAME --help)")
+    campaign_cli.add_parser(sub)
     return p
 
 
@@ -98,6 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "run":
             return _run(args)
+        if args.command == "campaign":
+            return campaign_cli.main(args)
         return _emulate(args)
     except ConductorError as exc:
         print(f"conductor: error: {exc}", file=sys.stderr)
