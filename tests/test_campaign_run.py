@@ -108,7 +108,7 @@ def results(out: Path) -> pd.DataFrame:
 
 
 def test_embedded_cluster_records_every_failure_and_binds_only_loopback(tmp_path, capsys):
-    spec = write_spec(tmp_path / "faults.yaml", timeout_s=10,
+    spec = write_spec(tmp_path / "faults.yaml", timeout_s=10, record=True,
                       grid={"script.fault": ["none", "raise_in_build", "raise_mid_run", "segfault", "hang"]})
     before = {p.pid for p in descendants(os.getpid())}
     watch = Watch([os.getpid()])  # the embedded scheduler runs in this process
@@ -130,6 +130,7 @@ def test_embedded_cluster_records_every_failure_and_binds_only_loopback(tmp_path
     for trial in frame["trial"]:
         assert {"config.yaml", "stdout.txt", "stderr.txt", "result.json"} <= {
             p.name for p in (tmp_path / "out" / "trials" / trial).iterdir()}
+    assert (tmp_path / "out" / "trials" / frame.loc[0, "trial"] / "run.rrd").stat().st_size > 0  # record: true
     assert "outcomes: completed 1, crashed 1, error 2, timeout 1" in capsys.readouterr().out
     assert (tmp_path / "out" / "headline.png").stat().st_size > 1000
     entities = {c.entity_path for c in RrdReader(tmp_path / "out" / "campaign.rrd").stream().to_chunks()}
@@ -229,23 +230,23 @@ def interrupt(spec: Path, out: Path, after: int, sig: int, group: bool) -> dict[
 
 
 def test_sigterm_and_ctrl_c_keep_finished_trials_and_a_rerun_resumes(tmp_path):
-    grid = {"world.gravity": [9.6, 9.7, 9.8, 9.9, 10.0]}
-    spec = write_spec(tmp_path / "resume.yaml", set=["script.duration=1.0"], grid=grid, seeds=2)
+    grid = {"world.gravity": [9.6, 9.7, 9.8, 9.9]}
+    spec = write_spec(tmp_path / "resume.yaml", set=["script.duration=0.5"], grid=grid, seeds=2)
     out = tmp_path / "out"
     first = interrupt(spec, out, after=2, sig=signal.SIGTERM, group=False)
-    assert 2 <= len(first) < 10
+    assert 2 <= len(first) < 8
     second = interrupt(spec, out, after=len(first) + 1, sig=signal.SIGINT, group=True)  # Ctrl-C in a terminal
-    assert all(second[k] == v for k, v in first.items()) and len(first) < len(second) < 10
+    assert all(second[k] == v for k, v in first.items()) and len(first) < len(second) < 8
     proc = start(spec, out)
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
-    assert f"10 trials, {len(second)} finished before, {10 - len(second)} to run" in err
+    assert f"8 trials, {len(second)} finished before, {8 - len(second)} to run" in err
     final = finished(out)
-    assert len(final) == 10 and all(final[k] == v for k, v in second.items())
+    assert len(final) == 8 and all(final[k] == v for k, v in second.items())
     frame = results(out)
-    assert len(frame) == 10 and set(frame["outcome"]) == {"completed"}
+    assert len(frame) == 8 and set(frame["outcome"]) == {"completed"}
     # a spec that would change finished trials is refused, naming what changed
-    write_spec(spec, set=["script.duration=1.0"], grid={"world.gravity": [9.65, 9.7, 9.8, 9.9, 10.0]}, seeds=2)
+    write_spec(spec, set=["script.duration=0.5"], grid={"world.gravity": [9.65, 9.7, 9.8, 9.9]}, seeds=2)
     refused = subprocess.run([sys.executable, "-m", "conductor.cli", "campaign", str(spec), "--out", str(out)],
                              capture_output=True, text=True, timeout=300)
     assert refused.returncode == 2
