@@ -69,9 +69,10 @@ def sequential(trials, folder: Path) -> list[float]:
 
 def campaign(spec: Path, out: Path, workers: int) -> tuple[float, pd.DataFrame]:
     """The campaign's wall time [s] and its results table."""
-    started = time.perf_counter()
-    code = run_campaign(spec, out=out, workers=workers, quiet=True, console=open(os.devnull, "w"))
-    elapsed = time.perf_counter() - started
+    with open(os.devnull, "w") as devnull:
+        started = time.perf_counter()
+        code = run_campaign(spec, out=out, workers=workers, quiet=True, console=devnull)
+        elapsed = time.perf_counter() - started
     assert code == 0
     frame = pd.read_parquet(out / "results.parquet")
     assert (frame["outcome"] == "completed").all(), frame["reason"]

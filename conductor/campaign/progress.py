@@ -14,6 +14,8 @@ from typing import TextIO
 
 #: Bar width [characters].
 WIDTH = 24
+#: Least time between two redraws of the live line [s].
+REDRAW = 1.0
 
 
 def clock(seconds: float) -> str:
@@ -37,7 +39,7 @@ class Progress:
         self.counts = {"ok": 0, "fail": 0, "error": 0, **(counts or {})}
         self.skipped = self.done
         self.stream = stream
-        self.started = time.monotonic()
+        self.started = self.drawn = time.monotonic()
         self.live = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
 
     @property
@@ -51,8 +53,8 @@ class Progress:
         self._draw(final=not self.live)
 
     def tick(self) -> None:
-        """Redraw the live line (elapsed time and ETA move)."""
-        if self.live:
+        """Redraw the live line at most every :data:`REDRAW` seconds (elapsed time and ETA move)."""
+        if self.live and time.monotonic() - self.drawn >= REDRAW:
             self._draw(final=False)
 
     def close(self) -> None:
@@ -77,3 +79,4 @@ class Progress:
             return
         self.stream.write(("\r" if self.live else "") + self.line() + ("\n" if final else ""))
         self.stream.flush()
+        self.drawn = time.monotonic()
