@@ -140,3 +140,26 @@ def test_flatten_and_progress_line():
 def test_every_shipped_campaign_spec_expands_into_valid_trials(spec):
     trials = expand(load_spec(spec))
     assert trials and len({t.id for t in trials}) == len(trials)
+
+
+def test_an_out_dir_resumes_a_grown_spec_refuses_a_changed_one_and_admits_one_campaign(tmp_path):
+    from conductor.campaign.store import Store
+
+    spec = write_spec(tmp_path / "s.yaml", grid={"script.duration": [0.3, 0.4]})
+    loaded = load_spec(spec)
+    trials = expand(loaded)
+    store = Store(tmp_path / "out")
+    assert store.open(loaded, trials) == {}
+    with pytest.raises(ConfigError, match="a campaign is already running in this directory"):
+        Store(tmp_path / "out").open(loaded, trials)
+    store.record(trials[0], {"outcome": "completed", "reason": "ran", "exit_code": 0, "trial_wall_s": 1.0,
+                             "host": "h", "worker_pid": 1, "summary": None})
+    assert store.record(trials[1], {"outcome": "terminated", "reason": "stopped"}) is None  # not final
+    store.close()
+    grown = load_spec(write_spec(spec, grid={"script.duration": [0.3, 0.4, 0.5]}))
+    store = Store(tmp_path / "out")
+    assert list(store.open(grown, expand(grown))) == [trials[0].id]
+    store.close()
+    changed = load_spec(write_spec(spec, grid={"script.duration": [0.35, 0.4]}))
+    with pytest.raises(ConfigError, match="holds 1 finished trial.*trial 0 .*script.duration: 0.3 -> 0.35"):
+        Store(tmp_path / "out").open(changed, expand(changed))

@@ -126,8 +126,10 @@ class Store:
             change = "the new spec has no such trial"
         else:
             old_config = self.out / "trials" / entry["id"] / "config.yaml"
-            before = _flatten(yaml.safe_load(old_config.read_text())) if old_config.exists() else {}
-            after = _flatten(new.config)
+            if old_config.exists():  # written by the worker: compare whole configs
+                before, after = _flatten(yaml.safe_load(old_config.read_text())), _flatten(new.config)
+            else:
+                before, after = entry.get("params", {}), new.params
             diffs = [f"{k}: {before.get(k)!r} -> {after.get(k)!r}" for k in sorted(set(before) | set(after))
                      if before.get(k) != after.get(k)]
             if entry.get("seed") != new.seed:
