@@ -1,9 +1,16 @@
 """Run configuration: one YAML file per platform-and-driver choice.
 
 Switching tier means switching config file and nothing else: the walking script
-and its parameters are the same everywhere. :func:`load_config` reads a file,
-applies ``--set key=value`` overrides and validates the result; every error names
-the file and the dotted field.
+and its parameters are the same everywhere. :func:`load_config` reads a file
+(a path, or the name of a shipped config: ``mini_hubo_mujoco``), applies
+``--set key=value`` overrides and validates the result; every error names the
+file and the dotted field (and the line, for YAML errors).
+
+Rejected outright: a file that is not UTF-8 text, a duplicate key in any mapping
+(YAML would silently keep the last one), and an empty file — an empty config
+would run ``mini_hubo`` on ``mujoco`` with every default, which is never what an
+empty or truncated file meant. Write the fields you mean; unset fields take the
+defaults documented below.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from typing import Any, Literal
 
 import yaml
 
+from conductor import shipped
 from conductor.errors import ConfigError
 from conductor.streaming import StreamConfig
 from conductor.typed import from_data
@@ -111,14 +119,37 @@ class RunConfig:
     script: dict[str, Any] = field(default_factory=dict)
 
 
+class UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, rejecting a key repeated in one mapping (naming it and both lines)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        """Build a mapping; raise :class:`ConfigError` on a duplicate key."""
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            line = key_node.start_mark.line + 1
+            try:
+                first = seen.setdefault(key, line)
+            except TypeError:  # an unhashable key: the base class reports it
+                continue
+            if first != line:
+                raise ConfigError(f"line {line}: duplicate key {key!r} (first given at line {first})")
+        return super().construct_mapping(node, deep)
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML with :class:`UniqueKeyLoader` (no tags that run code, no duplicate keys)."""
+    return yaml.load(text, Loader=UniqueKeyLoader)  # safe: UniqueKeyLoader is a SafeLoader
+
+
 def parse_override(text: str) -> tuple[list[str], Any]:
     """Split ``"loop.rate=500"`` into (``["loop", "rate"]``, ``500``); values parse as YAML."""
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ConfigError(f"--set {text!r}: expected key=value")
     try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError as exc:
+        value = parse_yaml(raw) if raw.strip() else ""
+    except (yaml.YAMLError, ConfigError) as exc:
         raise ConfigError(f"--set {text!r}: value is not valid YAML ({exc})") from None
     return key.strip().split("."), value
 
@@ -137,21 +168,46 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
+def read_config_data(path: Path) -> dict[str, Any]:
+    """The mapping in config file ``path``.
+
+    Raises:
+        ConfigError: ``"<file>: <problem>"``: missing, a directory, unreadable, not
+            UTF-8, not YAML, a duplicate key, empty, or not a mapping.
+    """
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(shipped.not_found("config", path)) from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a config file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the config: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        byte = exc.object[exc.start]
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{byte:02x} at offset {exc.start})") from None
+    try:
+        data = parse_yaml(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    if data is None:
+        raise ConfigError(f"{path}: the config is empty; give at least platform and driver "
+                          "(configs/*.yaml are examples; unset fields take their defaults)")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    return data
+
+
 def load_config(path: str | Path, overrides: list[str] = ()) -> RunConfig:
-    """Read, override and validate a run config.
+    """Read, override and validate a run config (a path, or the name of a shipped config).
 
     Raises:
         ConfigError: ``"<file>: <field>: <problem>"``.
     """
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: config file not found") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: top level must be a mapping")
+    path = shipped.find("config", path)
+    data = read_config_data(path)
     try:
         return from_data(RunConfig, apply_overrides(data, list(overrides)))
     except ConfigError as exc:

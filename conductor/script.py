@@ -10,21 +10,28 @@ and adds algorithms; the runtime then runs them at the loop rate until
 
 The same script runs unchanged on every tier: it sees only the platform, the
 world and named state variables, never the driver.
+
+A script that cannot be loaded or built is bad input (exit 2), named by
+:func:`load_script` and :func:`build_script`: a syntax error as ``file:line``,
+an exception with its type, message and the line that raised it, and a
+``SystemExit`` as what it is — a script must raise an error, not exit, or the
+run would end having written nothing.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import sys
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 from typing import Any, TypeVar
 
-from conductor import registry
+from conductor import registry, shipped
 from conductor.algorithm import Algorithm
 from conductor.config import RunConfig
-from conductor.errors import ConfigError, PluginError
+from conductor.errors import ConductorError, ConfigError, PluginError
 from conductor.platform import Platform
 from conductor.typed import from_data
 
@@ -67,6 +74,13 @@ class ScriptContext:
         except ConfigError as exc:
             raise ConfigError(f"{self.config_name}: {exc}") from None
 
+    def expected_duration(self) -> float | None:
+        """How long the run should take [s]: :attr:`duration`, else the longest finite algorithm's task."""
+        if self.duration is not None:
+            return self.duration
+        known = [d for a in self.algorithms if a.finite and (d := a.expected_duration()) is not None]
+        return max(known, default=None)
+
     def add(self, algorithm: str | Algorithm, **options: Any) -> Algorithm:
         """Add an algorithm instance, or a registered one by name built with ``options``."""
         if isinstance(algorithm, str):
@@ -79,16 +93,53 @@ class ScriptContext:
         return algorithm
 
 
+def script_error(path: str | Path, step: str, exc: BaseException) -> ConfigError:
+    """The bad-input error for ``exc`` raised by script ``path`` during ``step`` (``loading``, ``build()``)."""
+    if isinstance(exc, SyntaxError):
+        return ConfigError(f"{exc.filename or path}:{exc.lineno}: syntax error: {exc.msg}")
+    if isinstance(exc, SystemExit):
+        return ConfigError(f"{path}: {step} called SystemExit({exc.code!r}); "
+                           "a script must raise an error naming the problem, not exit")
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" (at {frames[-1].filename}:{frames[-1].lineno})" if frames else ""
+    return ConfigError(f"{path}: {step} raised {type(exc).__name__}: {exc}{where}")
+
+
 def load_script(path: str | Path) -> ModuleType:
-    """Import a script file as a module; it must define ``build``."""
-    path = Path(path)
+    """Import a script file (a path, or the name of a shipped script) as a module; it must define ``build``.
+
+    Raises:
+        ConfigError: not found, a syntax error (``file:line``), an exception or
+            ``SystemExit`` while importing (:func:`script_error`), or no ``build``.
+    """
+    path = shipped.find("script", path)
     if not path.is_file():
-        raise ConfigError(f"{path}: script not found")
+        raise ConfigError(shipped.not_found("script", path))
     name = f"conductor_script_{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except BaseException as exc:
+        sys.modules.pop(name, None)
+        if isinstance(exc, (ConductorError, KeyboardInterrupt)):
+            raise
+        raise script_error(path, "loading the script", exc) from None
     if not callable(getattr(module, "build", None)):
         raise ConfigError(f"{path}: a script must define build(ctx)")
     return module
+
+
+def build_script(module: ModuleType, ctx: ScriptContext) -> None:
+    """Call the script's ``build(ctx)``; what it raises becomes a :class:`ConfigError` naming the script.
+
+    Conductor's own errors (a bad ``script.<field>``, an unknown algorithm) pass
+    through unchanged: they already name what was wrong.
+    """
+    try:
+        module.build(ctx)
+    except (ConductorError, KeyboardInterrupt):
+        raise
+    except BaseException as exc:
+        raise script_error(module.__file__, "build()", exc) from None

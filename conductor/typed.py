@@ -3,11 +3,17 @@
 Drake-style: configuration is plain dataclasses; :func:`from_data` applies a
 mapping to one, checking types, ranges (``field(metadata={"min": .., "max": ..})``)
 and unknown keys. Errors carry the dotted path of the offending field.
+
+Numbers must be finite: YAML's ``.nan`` and ``.inf`` are rejected in every
+numeric field (in lists and mapping values too), since a NaN compares false with
+every range limit and would slip through them. A field that means something by
+them says so with ``metadata={"allow_nonfinite": True}``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from typing import Any, Literal, get_args, get_origin
@@ -77,7 +83,8 @@ def _convert(hint: Any, value: Any, path: str, meta: Any = None) -> Any:
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(f"{path}: expected a mapping, got {value!r}")
-        return dict(value)
+        item = (get_args(hint) or (Any, Any))[1]
+        return {k: _convert(item, v, f"{path}.{k}", meta) for k, v in value.items()}
     if dataclasses.is_dataclass(hint):
         return from_data(hint, value, path)
     if hint is Any:
@@ -94,8 +101,13 @@ def _scalar(hint: type, value: Any, path: str, meta: Any) -> Any:
         ok = isinstance(value, int) if hint is int else isinstance(value, (int, float))
         if isinstance(value, bool) or not ok:
             raise ConfigError(f"{path}: expected {'an integer' if hint is int else 'a number'}, got {value!r}")
-        value = hint(value)
-        if value != value or value in (float("inf"), float("-inf")):
+        try:
+            value = hint(value)
+        except OverflowError:  # an integer beyond float range
+            raise ConfigError(f"{path}: expected a finite number, got {value!r}") from None
+        if not math.isfinite(value):
+            if meta.get("allow_nonfinite"):
+                return value
             raise ConfigError(f"{path}: expected a finite number, got {value!r}")
         lo, hi = meta.get("min"), meta.get("max")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
