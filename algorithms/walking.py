@@ -134,6 +134,10 @@ class Walking(Algorithm):
         """True once the last sample of the plan has been written."""
         return self._k >= len(self.plan) - 1
 
+    def expected_duration(self) -> float:
+        """The plan's duration [s]."""
+        return self.plan.duration
+
     def metrics(self) -> dict[str, Any]:
         """Planning figures for ``summary.json``."""
         plan = self.plan

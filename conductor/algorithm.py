@@ -61,6 +61,10 @@ class Algorithm(abc.ABC):
         """True when the algorithm's task has finished (ends the run early)."""
         return False
 
+    def expected_duration(self) -> float | None:
+        """How long a finite algorithm's task takes [s] (the progress line counts to it); None if unknown."""
+        return None
+
     def close(self) -> None:  # noqa: B027 - optional hook, empty by default
         """Release resources (sessions, threads) at the end of the run, on every exit path."""
 

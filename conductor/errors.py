@@ -1,5 +1,7 @@
 """Exception types. Each message names what was wrong: a file and field, a joint, a packet."""
 
+from errno import errorcode
+
 
 class ConductorError(Exception):
     """Base class of every error Conductor raises on purpose."""
@@ -54,3 +56,26 @@ class DriverError(ConductorError):
         """The fault as JSON-ready fields: kind, device, ids, joints, hint, message."""
         return {"kind": self.kind, "device": self.device, "ids": list(self.ids), "joints": list(self.joints),
                 "hint": self.hint, "message": str(self)}
+
+
+class RecordError(ConductorError):
+    """Writing the run's outputs failed (disk full, file size limit); the run stopped, the robot is safe.
+
+    Args:
+        message: the whole human message, naming the file and the error.
+        file: the file (or folder) that could not be written.
+        errno: the OS error number, when known (28 ``ENOSPC``, 27 ``EFBIG``).
+        tick: the loop's latest tick when the failure happened, when known.
+    """
+
+    def __init__(self, message: str, *, file: str, errno: int | None = None, tick: int | None = None):
+        super().__init__(message)
+        self.file = file
+        self.errno = errno
+        self.tick = tick
+
+    @property
+    def details(self) -> dict:
+        """JSON-ready fields: file, errno, errno_name, tick, message."""
+        name = errorcode.get(self.errno) if self.errno else None
+        return {"file": self.file, "errno": self.errno, "errno_name": name, "tick": self.tick, "message": str(self)}

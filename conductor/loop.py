@@ -8,10 +8,13 @@ One tick (see ``docs/architecture.md``)::
     safety.apply(state)    joint.*.ref -> joint.*.cmd (NaN rejected, ramp, limits)
     safety.check_fall      tilt / base height
     driver.write(state)    send joint.*.cmd (a simulator advances one period)
+    stop request           a signal or e-stop received so far -> loop.stop
     recorder.record        the tick's variables, incl. loop.* timing
 
 Any :class:`~conductor.errors.ConductorError` stops the loop; the caller puts
-the driver in its safe state and closes the recording.
+the driver in its safe state and closes the recording. A stop request
+(:mod:`conductor.stopping`) ends the loop after the tick that saw it, with
+``reason`` ``"stop"``: the tick is complete, its row records ``loop.stop``.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from conductor.driver import Driver
 from conductor.recording import Recorder
 from conductor.safety import Safety
 from conductor.state import State
+from conductor.stopping import StopRequest
 from conductor.timing import LockstepClock, TickTimer, WallClock
 
 
@@ -48,7 +52,7 @@ class LoopResult:
     Attributes:
         ticks: ticks completed.
         sim_time: run time reached [s].
-        reason: ``"duration"``, ``"done"`` or ``"max_duration"``.
+        reason: ``"duration"``, ``"done"``, ``"max_duration"`` or ``"stop"`` (a stop request).
         rephased: wall-clock ticks that started over a period late and shifted the schedule.
     """
 
@@ -59,7 +63,12 @@ class LoopResult:
 
 
 class Progress:
-    """Prints run progress to stderr about once a second of wall time."""
+    """Prints run progress to stderr about once a second of wall time.
+
+    Args:
+        total: the script's expected run time [s] (``t=…/total``), None when unknown.
+        enabled: print at all.
+    """
 
     def __init__(self, total: float | None, enabled: bool):
         self.total = total
@@ -75,28 +84,34 @@ class Progress:
         self.next_print = now + 1.0
         wall = max(now - self.start, 1e-9)
         total = f"/{self.total:.1f}" if self.total else ""
-        print(f"\r  t={sim_time:7.2f}{total} s  real-time x{sim_time / wall:5.2f}", end="",
-              file=sys.stderr, flush=True)
-        if force:
-            print(file=sys.stderr)
+        try:
+            print(f"\r  t={sim_time:7.2f}{total} s  real-time x{sim_time / wall:5.2f}", end="\n" if force else "",
+                  file=sys.stderr, flush=True)
+        except OSError:  # the terminal went away (SIGHUP): the run goes on to its safe stop without a progress line
+            self.enabled = False
 
 
 def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, recorder: Recorder,
              state: State, timer: TickTimer, *, period: float, lockstep: bool, duration: float | None,
              max_duration: float, home_height: float, progress: bool = False,
+             expected_duration: float | None = None, stop: StopRequest | None = None,
              on_tick: Callable[[int, State], None] | None = None) -> LoopResult:
-    """Run ticks until ``duration`` (or every algorithm is done, or ``max_duration``).
+    """Run ticks until ``duration`` (or every algorithm is done, ``max_duration``, or a stop request).
 
     The driver must be active and ``state`` must hold a first read.
+    ``expected_duration`` [s] is what the progress line counts to (default: the limit).
     """
     clock = LockstepClock(period) if lockstep else WallClock(period)
     stages = timer.stages
     limit = min(duration if duration is not None else max_duration, max_duration)
     n_ticks = int(round(limit / period))
-    bar = Progress(limit, progress)
+    bar = Progress(min(expected_duration, limit) if expected_duration else limit, progress)
+    stop = stop or StopRequest()
     tasks = [a for a in algorithms if a.finite]
     tick = 0
     reason = "duration" if duration is not None and duration <= max_duration else "max_duration"
+    if stop.code:  # requested while the driver was starting: run no tick
+        n_ticks, reason = 0, "stop"
     while tick < n_ticks:
         timer.begin(clock.wait(tick))
         state["time"] = tick * period
@@ -111,11 +126,15 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
         driver.write(state)
         timer.lap("write")
         timer.end(state)
+        state["loop.stop"] = stop.code
         recorder.record(tick, state)
         if on_tick is not None:
             on_tick(tick, state)
         tick += 1
         bar.update(tick * period)
+        if stop.code:
+            reason = "stop"
+            break
         if tasks and all(a.done() for a in tasks):
             reason = "done"
             break

@@ -8,12 +8,34 @@ flushes those too. Files are written by a background thread, so a flush costs
 the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
 The same rows go to rerun as scalar series under ``state/<variable path>`` on
 the ``sim_time`` timeline.
+
+When writing fails (disk full, a file size limit), the first failure is kept
+as :attr:`Recorder.failure` and the next :meth:`Recorder.record` raises it, so
+the run stops within a tick or two of it, naming the file and the errno:
+
+- a Parquet part is written under a hidden name and renamed when complete, so
+  ``log/`` never holds a half-written part; a failed part is removed and later
+  parts are not attempted;
+- before each flush the free space of the output file system is compared with
+  :data:`HEADROOM` flushes (the largest seen so far): below that the run stops
+  *before* the disk is full, so the last rows, the ``.rrd`` footer and
+  ``summary.json`` still fit and the ``.rrd`` stays valid;
+- a rerun write error cannot be caught from Python (rerun 0.41 logs it and its
+  file writer thread ends); it shows as a flush that fails or does not finish
+  within :data:`RERUN_FLUSH_TIMEOUT`. The stream is then abandoned: after such a
+  failure every further flush, the disconnect and even dropping the stream wait
+  forever, so it is kept alive and rerun's exit hook is removed
+  (:func:`_abandon`). The ``.rrd`` keeps what was written before the error.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import fnmatch
+import os
 import queue
+import resource
 import threading
 from pathlib import Path
 
@@ -23,12 +45,28 @@ import pyarrow.parquet as pq
 import rerun as rr
 
 from conductor.config import RecordConfig
+from conductor.errors import RecordError
 from conductor.state import Schema, State
+
+#: Free space kept on the output file system, in flushes (the largest so far).
+HEADROOM = 3
+#: A rerun flush that takes longer than this [s] counts as a failed recording.
+RERUN_FLUSH_TIMEOUT = 5.0
 
 
 def entity_path(variable: str) -> str:
     """Rerun entity of a state variable: ``joint.LHP.pos`` → ``state/joint/LHP/pos``."""
     return "state/" + variable.replace(".", "/")
+
+
+def _error_text(code: int | None) -> str:
+    return f"{os.strerror(code)} (errno {code} {errno.errorcode.get(code, '?')})" if code else "unknown error"
+
+
+def _abandon(stream: rr.RecordingStream) -> None:
+    """Keep a failed rerun stream alive for good and drop rerun's exit hook, so exiting cannot hang on it."""
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(stream))
+    rr.unregister_shutdown()
 
 
 class Recorder:
@@ -40,6 +78,11 @@ class Recorder:
         config: what to write and how often to flush.
         period: control period [s], to size the flush buffer.
         application: rerun application id.
+
+    Attributes:
+        rows_written: rows in the log (Parquet when enabled, else rerun).
+        last_tick: the latest tick recorded (-1 before the first).
+        failure: the first write failure, or None.
     """
 
     def __init__(self, schema: Schema, out_dir: Path, config: RecordConfig, period: float,
@@ -53,27 +96,38 @@ class Recorder:
         self._count = 0
         self._parts = 0
         self.rows_written = 0
+        self.last_tick = -1
+        self.failure: RecordError | None = None
+        self._largest_flush = 0
         self.log_dir = self.out_dir / "log"
-        self._arrow_schema = pa.schema([("tick", pa.int64())] + [(n, pa.float64()) for n in schema.names])
+        self.rrd_path = self.out_dir / "run.rrd"
+        self._parquet = config.parquet
+        self._arrow_schema = self._parquet_schema()
         if config.parquet:
             self.log_dir.mkdir(parents=True, exist_ok=True)
-            for old in self.log_dir.glob("part-*.parquet"):
-                old.unlink()
         self.rec: rr.RecordingStream | None = None
         self._rerun_columns: list[tuple[int, str]] = []
         self._points2d: list[tuple[str, int, int]] = []
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
-            self.rec.save(str(self.out_dir / "run.rrd"))
+            self.rec.save(str(self.rrd_path))
             self._rerun_columns = [
                 (i, entity_path(n)) for i, n in enumerate(schema.names)
                 if any(fnmatch.fnmatchcase(n, p) for p in config.include)
             ]
         self._queue: queue.Queue = queue.Queue()
-        self._error: BaseException | None = None
         self._writer = threading.Thread(target=self._write_loop, name="conductor-recorder", daemon=True)
         self._writer.start()
+
+    def _parquet_schema(self) -> pa.Schema:
+        """Arrow schema of every part: ``tick`` then one float64 column per variable, in schema order."""
+        return pa.schema([("tick", pa.int64())] + [(n, pa.float64()) for n in self.schema.names])
+
+    @property
+    def recorded(self) -> list[str]:
+        """What this recorder writes, as paths for messages (``log/``, ``run.rrd``)."""
+        return [str(p) for p, on in ((self.log_dir, self.config.parquet), (self.rrd_path, self.config.rerun)) if on]
 
     def add_points2d(self, entity: str, x: str, y: str) -> None:
         """Also log variables ``x`` and ``y`` as a moving 2D point ``entity`` (top views)."""
@@ -85,12 +139,19 @@ class Recorder:
             self.rec.log(entity, archetype, static=True)
 
     def record(self, tick: int, state: State) -> None:
-        """Buffer one tick; flush when the buffer is full."""
+        """Buffer one tick; flush when the buffer is full.
+
+        Raises:
+            RecordError: an earlier flush failed (:attr:`failure`); the run must stop. The
+                tick is still buffered, for :meth:`close` to write where it can.
+        """
         self._rows[self._count] = state.values
-        self._ticks[self._count] = tick
+        self._ticks[self._count] = self.last_tick = tick
         self._count += 1
         if self._count == self.capacity:
             self.flush()
+        if self.failure is not None:
+            raise self.failure
 
     def flush(self) -> None:
         """Hand the buffered rows to the writer thread (a new Parquet part, rerun columns)."""
@@ -100,45 +161,105 @@ class Recorder:
         self._queue.put((self._rows[:n].copy(), self._ticks[:n].copy()))
         self._count = 0
 
+    def _fail(self, error: RecordError) -> None:
+        if self.failure is None:
+            error.tick = self.last_tick
+            self.failure = error
+
     def _write_loop(self) -> None:
         while (item := self._queue.get()) is not None:
             try:
                 self._write(*item)
-            except BaseException as exc:  # reported by close(); keep draining so close() cannot hang
-                self._error = self._error or exc
+            except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
+                self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
+                                       file=str(self.out_dir)))
 
     def _write(self, rows: np.ndarray, ticks: np.ndarray) -> None:
-        if self.config.parquet:
-            arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
-            table = pa.Table.from_arrays(arrays, schema=self._arrow_schema)
-            pq.write_table(table, self.log_dir / f"part-{self._parts:05d}.parquet")
-            self._parts += 1
+        self._check_space(rows.nbytes)
+        written, rrd_before, parts_bytes = 0, self._rrd_size(), 0
+        if self._parquet:
+            written, parts_bytes = self._write_part(rows, ticks)
         if self.rec is not None:
-            times = rows[:, self.schema.index("time")]
-            index = [rr.TimeColumn("sim_time", duration=times)]
-            for i, path in self._rerun_columns:
-                rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]),
-                                recording=self.rec)
-            for entity, ix, iy in self._points2d:
-                points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
-                rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
-            self.rec.flush()
-        self.rows_written += len(rows)
+            sent = self._send_rerun(rows)
+            written = written if self.config.parquet else sent
+        self._largest_flush = max(self._largest_flush, parts_bytes + self._rrd_size() - rrd_before)
+        self.rows_written += written
+
+    def _check_space(self, estimate: int) -> None:
+        """Fail (but still write this flush) when less than :data:`HEADROOM` flushes fit on the disk."""
+        stat = os.statvfs(self.out_dir)
+        free, need = stat.f_bavail * stat.f_frsize, HEADROOM * max(self._largest_flush, estimate)
+        if free < need and self.failure is None:
+            self._fail(RecordError(
+                f"{self.out_dir}: {free // 1024} KiB free on its file system, less than the {need // 1024} KiB of "
+                f"{HEADROOM} more flushes: stopped before {_error_text(errno.ENOSPC)}",
+                file=str(self.out_dir), errno=errno.ENOSPC))
+
+    def _write_part(self, rows: np.ndarray, ticks: np.ndarray) -> tuple[int, int]:
+        """Write one part; (rows, bytes) written."""
+        path = self.log_dir / f"part-{self._parts:05d}.parquet"
+        partial = self.log_dir / f".part-{self._parts:05d}.parquet.partial"  # hidden: readers skip it
+        arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
+        try:
+            pq.write_table(pa.Table.from_arrays(arrays, schema=self._arrow_schema), partial)
+            partial.replace(path)
+        except OSError as exc:
+            partial.unlink(missing_ok=True)
+            self._parquet = False
+            self._fail(RecordError(f"{path}: {_error_text(exc.errno)}", file=str(path), errno=exc.errno))
+            return 0, 0
+        self._parts += 1
+        return len(rows), path.stat().st_size
+
+    def _send_rerun(self, rows: np.ndarray) -> int:
+        """Send one flush's rows to rerun and flush the file; rows sent."""
+        times = rows[:, self.schema.index("time")]
+        index = [rr.TimeColumn("sim_time", duration=times)]
+        for i, path in self._rerun_columns:
+            rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]), recording=self.rec)
+        for entity, ix, iy in self._points2d:
+            points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
+            rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
+        return len(rows) if self._flush_rerun() else 0
+
+    def _flush_rerun(self) -> bool:
+        """Flush the ``.rrd``; on failure abandon the stream and keep a :class:`RecordError`."""
+        try:
+            self.rec.flush(timeout_sec=RERUN_FLUSH_TIMEOUT)
+            return True
+        except Exception as exc:  # rerun raises RuntimeError for a dead writer and for a timeout
+            code = self._likely_errno()
+            _abandon(self.rec)
+            self.rec = None
+            self._fail(RecordError(f"{self.rrd_path}: rerun stopped writing ({exc}): likely {_error_text(code)}; "
+                                   "the recording keeps what was written before", file=str(self.rrd_path), errno=code))
+            return False
+
+    def _rrd_size(self) -> int:
+        try:
+            return self.rrd_path.stat().st_size
+        except OSError:
+            return 0
+
+    def _likely_errno(self) -> int | None:
+        """Why rerun could not write: a full file system or the file size limit (rerun does not say)."""
+        stat = os.statvfs(self.out_dir)
+        if stat.f_bavail * stat.f_frsize < 64 * 1024:
+            return errno.ENOSPC
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if limit != resource.RLIM_INFINITY and self._rrd_size() >= limit - 64 * 1024:
+            return errno.EFBIG
+        return None
 
     def close(self) -> None:
         """Flush what is left, wait for the writer and finish the ``.rrd`` (safe to call twice).
 
-        Raises:
-            OSError (or whatever the writer hit): after everything writable was written.
+        Never raises: a failure is left in :attr:`failure` for the caller to report.
         """
         if self._writer.is_alive():
             self.flush()
             self._queue.put(None)
             self._writer.join()
-        if self.rec is not None:
-            self.rec.flush()
-            self.rec.disconnect()
-            self.rec = None
-        if self._error is not None:
-            error, self._error = self._error, None
-            raise error
+        if self.rec is not None and self._flush_rerun():
+            self.rec.disconnect()  # writes the footer: the flush just proved the file writer alive
+        self.rec = None

@@ -8,7 +8,12 @@ Two clocks drive the fixed-rate loop:
 
 :class:`TickTimer` measures every tick's period, lateness and stage durations,
 and writes them into ``loop.*`` state variables so they are logged like any
-other signal.
+other signal. :func:`slow_loop_warning` says when a wall-clock run fell short of
+its rate: below :data:`MIN_RATE_SHARE` of the target, or more than
+:data:`MAX_OVERRUN_SHARE` of its ticks over their period. Such a run still
+completes (the robot was commanded at every tick it ran, each command checked),
+but its figures were not taken at the rate the config asked for, so the console
+and ``summary.json`` say so.
 """
 
 from __future__ import annotations
@@ -19,6 +24,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from conductor.state import State, Variable
+
+#: A wall-clock run achieving less than this share of its target rate is reported as slow.
+MIN_RATE_SHARE = 0.95
+#: A wall-clock run with more than this share of ticks over their period is reported as slow.
+MAX_OVERRUN_SHARE = 0.01
 
 
 class LockstepClock:
@@ -67,11 +77,13 @@ class WallClock:
 
 
 def timing_variables(stages: Sequence[str]) -> list[Variable]:
-    """``loop.*`` variables: period, lateness, overrun flag and one per stage."""
+    """``loop.*`` variables: period, lateness, overrun flag, stop request and one per stage."""
     return [
         Variable("loop.period", "s", "measured time since the previous tick started"),
         Variable("loop.lateness", "s", "start time minus due time"),
         Variable("loop.overrun", "1", "1 when the tick's work exceeded the period"),
+        Variable("loop.stop", "1", "stop request seen at the end of the tick: 0 none, 1 SIGINT, "
+                 "2 SIGTERM/SIGHUP, 3 e-stop (conductor.stopping.STOP_CODES)"),
         *(Variable(f"loop.stage.{s}", "s", f"duration of stage {s}") for s in stages),
     ]
 
@@ -124,15 +136,32 @@ class TickTimer:
             return round(float(np.percentile(values, q)) * 1e3, 4) if values else float("nan")
 
         total = sum(self.periods)
+        achieved = len(self.periods) / total if total > 0 else None
+        overruns = int(sum(w > self.period for w in self.work))
         return {
             "ticks": len(self.work),
             "target_rate_hz": round(1.0 / self.period, 3),
-            "achieved_rate_hz": round(len(self.periods) / total, 3) if total > 0 else None,
+            "achieved_rate_hz": round(achieved, 3) if achieved else None,
+            "rate_share": round(achieved * self.period, 4) if achieved else None,
+            "overrun_share": round(overruns / len(self.work), 4) if self.work else None,
             "period_ms": {"p50": ms(self.periods, 50), "p99": ms(self.periods, 99)},
             "lateness_ms": {"p50": ms(self.lateness, 50), "p99": ms(self.lateness, 99),
                             "max": ms(self.lateness, 100)},
-            "overruns": int(sum(w > self.period for w in self.work)),
+            "overruns": overruns,
             "work_ms": {"p50": ms(self.work, 50), "p99": ms(self.work, 99)},
             "stages_ms": {s: {"mean": round(float(np.mean(v)) * 1e3, 4) if v else None, "p99": ms(v, 99)}
                           for s, v in self.stage_times.items()},
         }
+
+
+def slow_loop_warning(loop: dict) -> str | None:
+    """The warning for a wall-clock run's :meth:`TickTimer.summary` that fell short of its rate, else None."""
+    share, overruns = loop.get("rate_share"), loop.get("overrun_share")
+    slow = share is not None and share < MIN_RATE_SHARE
+    late = overruns is not None and overruns > MAX_OVERRUN_SHARE
+    if not (slow or late):
+        return None
+    return (f"the loop ran at {loop['achieved_rate_hz']} Hz of its {loop['target_rate_hz']} Hz target "
+            f"({100 * share:.1f} %, threshold {100 * MIN_RATE_SHARE:.0f} %) and {100 * overruns:.1f} % of ticks "
+            f"overran their period (threshold {100 * MAX_OVERRUN_SHARE:.0f} %): figures were not taken at the "
+            "configured rate")
