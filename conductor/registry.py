@@ -13,6 +13,8 @@ without editing Conductor. Conductor's built-ins register the same way (see
 
 from __future__ import annotations
 
+import inspect
+import re
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
@@ -48,13 +50,37 @@ def load(kind: str, name: str) -> Any:
         raise PluginError(f"{kind} {name!r} ({eps[name].value}) failed to load: {exc}") from exc
 
 
+def summary_line(doc: str | None) -> str:
+    """The first paragraph of a docstring as one line, without reST markup (``x`` → x)."""
+    paragraph = " ".join(inspect.cleandoc(doc or "").split("\n\n")[0].split())
+    return re.sub(r":\w+:`~?([^`]+)`|``([^`]+)``", lambda m: m.group(1) or m.group(2), paragraph)
+
+
+def description(obj: Any) -> str:
+    """One line saying what a plugin is: its ``description``, else its docstring's summary.
+
+    A function (an emulator's ``main``) documents how it is called, and a class
+    docstring may defer to its module (``see the module docstring``): both take
+    the module docstring's summary instead, without its leading ``name:`` label.
+    """
+    text = getattr(obj, "description", None)
+    if isinstance(text, str) and text:
+        return text
+    own = summary_line(getattr(obj, "__doc__", None))
+    if own and inspect.isclass(obj) and "module docstring" not in own:
+        return own
+    module = inspect.getmodule(obj)
+    from_module = re.sub(r"^[^:]{1,60}: ", "", summary_line(module.__doc__ if module else None))
+    text = from_module or own
+    return text[:1].upper() + text[1:]
+
+
 def describe(kind: str) -> list[tuple[str, str, str]]:
     """(name, source module, one-line description) of every plugin of ``kind``."""
     rows = []
     for name, ep in sorted(available(kind).items()):
         try:
-            obj = ep.load()
-            text = getattr(obj, "description", None) or (obj.__doc__ or "").strip().splitlines()[0]
+            text = description(ep.load())
         except Exception as exc:
             text = f"(failed to load: {exc})"
         rows.append((name, ep.value, text))
