@@ -14,6 +14,7 @@ import numpy as np
 
 from conductor.algorithm import Algorithm
 from conductor.driver import Driver
+from conductor.errors import DriverError
 from conductor.platform import Foot, Joint, LegGeometry, Platform, Sensor
 
 PLATFORM = Platform(
@@ -41,19 +42,34 @@ class KinematicDriver(Driver):
 
         Attributes:
             lag: first-order tracking factor per tick (1 = perfect).
+            journal: file that each lifecycle call is appended to, one name a line ("" for none),
+                so a test can see what a run in another process told the driver.
+            fail_at: read() raises a DriverError once run time reaches this [s]; negative never.
         """
 
         lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+        journal: str = ""
+        fail_at: float = -1.0
+
+    def _log(self, call: str) -> None:
+        if self.options.journal:
+            with open(self.options.journal, "a") as f:
+                f.write(call + "\n")
 
     def configure(self) -> None:
+        self._log("configure")
         self.q = np.array(self.platform.home_pose())
         self.v = np.zeros_like(self.q)
         self.enabled = False
 
     def activate(self) -> None:
+        self._log("activate")
         self.enabled = True
 
     def read(self, state) -> None:
+        if 0.0 <= self.options.fail_at <= state["time"]:
+            raise DriverError("toy_kinematic: joint J2 encoder stopped answering", kind="no_reply",
+                              device="toy encoder 2", ids=(2,), joints=("J2",), hint="check the toy's cable")
         state.assign("joint.*.pos", self.q)
         state.assign("joint.*.vel", self.v)
         state.assign("joint.*.tau", np.zeros_like(self.q))
@@ -66,9 +82,11 @@ class KinematicDriver(Driver):
             self.q = new
 
     def safe_state(self) -> None:
+        self._log("safe_state")
         self.enabled = False
 
     def close(self) -> None:
+        self._log("close")
         self.enabled = False
 
 
