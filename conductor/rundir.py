@@ -20,7 +20,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import fcntl
 import json
@@ -187,6 +186,12 @@ class RunDir:
             raise
         return target
 
+    def __enter__(self) -> RunDir:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
     def release(self) -> None:
         """Leave the registry, free the reserve and unlock (safe to call twice)."""
         (self.path / RESERVE_FILE).unlink(missing_ok=True)
@@ -201,7 +206,7 @@ class RunDir:
 def claim(out_dir: str | Path, *, config: str, script: str) -> RunDir:
     """Take ``out_dir`` for this run: create, lock, archive earlier outputs, reserve space, register.
 
-    The caller must :meth:`RunDir.release` it.
+    The caller must :meth:`RunDir.release` it (or use it as a context manager).
 
     Raises:
         ConfigError: ``out_dir`` is a file or cannot be written, or another live run
@@ -215,13 +220,11 @@ def claim(out_dir: str | Path, *, config: str, script: str) -> RunDir:
         fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
         raise _os_error(path, exc) from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
+    if not _lock(fd):
         other = RunInfo.parse(os.pread(fd, 65536, 0).decode("utf-8", "replace"))
         os.close(fd)
         who = other.describe() if other else "another run"
-        raise ConfigError(f"--out {path}: in use by {who}; wait for it to end or choose another --out") from None
+        raise ConfigError(f"--out {path}: in use by {who}; wait for it to end or choose another --out")
     info = RunInfo(os.getpid(), str(path), config, script, time.strftime("%Y-%m-%dT%H:%M:%S"))
     try:
         os.ftruncate(fd, 0)
@@ -234,6 +237,18 @@ def claim(out_dir: str | Path, *, config: str, script: str) -> RunDir:
     run_dir = RunDir(path, info, fd, archived)
     run_dir.register()
     return run_dir
+
+
+def _lock(fd: int, attempts: int = 5) -> bool:
+    """Lock ``fd`` exclusively; retry briefly, since :func:`holder` probes with a shared lock for a moment."""
+    for attempt in range(attempts):
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            if attempt + 1 < attempts:
+                time.sleep(0.02)
+    return False
 
 
 def _reserve(path: Path) -> None:
@@ -261,6 +276,4 @@ def _archive(path: Path) -> Path | None:
     target.mkdir(parents=True)
     for item in present:
         item.rename(target / item.name)
-    with contextlib.suppress(OSError):
-        (path / ".summary.json.partial").unlink()
     return target

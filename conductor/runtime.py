@@ -189,12 +189,14 @@ def _shut_down(assembly: Assembly, ending: Ending, configured: bool) -> None:
             ending.outcome, ending.message = "record_error", str(failure)
 
 
-def execute(assembly: Assembly, *, out_dir: Path, progress: bool = False) -> Ending:
-    """Run an assembled run into ``out_dir``: the whole driver lifecycle, and the cleanup on every path."""
-    a, stop = assembly, StopRequest()
+def execute(assembly: Assembly, *, out_dir: Path, stop: StopRequest | None = None, progress: bool = False) -> Ending:
+    """Run an assembled run into ``out_dir``: the whole driver lifecycle, and the cleanup on every path.
+
+    ``stop`` (installed by the caller) ends the loop at the next tick boundary; None: no stop requests.
+    """
+    a, stop = assembly, stop or StopRequest()
     ending = Ending(safety=Safety(a.platform, a.config.safety, a.period), timer=TickTimer(a.stages, a.period))
     started, configured = time.perf_counter(), False
-    stop.install()  # SIGINT/SIGTERM/SIGHUP/e-stop end the loop at the next tick boundary
     try:
         ending.recorder = open_recording(a, out_dir)
         ending.streamer = StateStreamer(a.schema, a.config.stream) if a.config.stream.enabled else None
@@ -220,7 +222,6 @@ def execute(assembly: Assembly, *, out_dir: Path, progress: bool = False) -> End
             ending.outcome, ending.signal = stop.outcome, stop.signal
             ending.message = _stop_message(stop, ending, a, at_once=not stopped_loop, configured=configured)
         _shut_down(a, ending, configured)
-        stop.restore()
         ending.wall_time = time.perf_counter() - started
     return ending
 
@@ -315,12 +316,10 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
     before anything is written; faults during the run end it with an outcome.
     """
     assembly = assemble(config=config, script=script_path, config_name=config_name)  # validate; touch nothing
-    out = claim(out_dir, config=config_name, script=str(assembly.script_path))  # lock; archive the earlier run
-    try:
-        ending = execute(assembly, out_dir=out.path, progress=progress)  # lifecycle; safe state on every path
+    # signals and e-stop are handled before the run can be found; then lock --out, archive the earlier run
+    with StopRequest() as stop, claim(out_dir, config=config_name, script=str(assembly.script_path)) as out:
+        ending = execute(assembly, out_dir=out.path, stop=stop, progress=progress)  # safe state on every path
         return summarize(assembly, ending, out=out)  # summary.json
-    finally:
-        out.release()
 
 
 def _clean(obj: Any) -> Any:

@@ -77,6 +77,13 @@ class StopRequest:
             signal.signal(signum, handler)
         self._previous.clear()
 
+    def __enter__(self) -> StopRequest:
+        self.install()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.restore()
+
     def _handle(self, signum: int, frame: object) -> None:
         self._received += 1
         code = SIGNALS[signum]
@@ -125,6 +132,9 @@ def send_estop(out_dir: str | None = None, *, wait: float = 10.0) -> list[EstopR
         runs = live_runs()
     reports, sent = [], []
     for run in runs:
+        if run.pid <= 0:  # never signal a process group: the lock file did not name a pid
+            reports.append(EstopReport(run, False, f"{run.out}: the lock file names no pid"))
+            continue
         try:
             os.kill(run.pid, ESTOP_SIGNAL)
             sent.append(run)
