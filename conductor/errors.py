@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from errno import errorcode
 from typing import Any, Literal
 
 #: Short machine names of driver faults (:attr:`DriverError.kind`).
@@ -177,3 +178,25 @@ class DriverError(ConductorError):
         """A bring-up step (initialize, homing, controller on) did not finish."""
         return cls.compose("bringup", device, detail, ids=ids, joints=joints,
                            hint=hint or "board power, the homing switches and the step's timeout")
+
+class RecordError(ConductorError):
+    """Writing the run's outputs failed (disk full, file size limit); the run stopped, the robot is safe.
+
+    Args:
+        message: the whole human message, naming the file and the error.
+        file: the file (or folder) that could not be written.
+        errno: the OS error number, when known (28 ``ENOSPC``, 27 ``EFBIG``).
+        tick: the loop's latest tick when the failure happened, when known.
+    """
+
+    def __init__(self, message: str, *, file: str, errno: int | None = None, tick: int | None = None):
+        super().__init__(message)
+        self.file = file
+        self.errno = errno
+        self.tick = tick
+
+    @property
+    def details(self) -> dict:
+        """JSON-ready fields: file, errno, errno_name, tick, message."""
+        name = errorcode.get(self.errno) if self.errno else None
+        return {"file": self.file, "errno": self.errno, "errno_name": name, "tick": self.tick, "message": str(self)}

@@ -14,10 +14,16 @@ import argparse
 
 from conductor.errors import ConfigError
 
+#: One line for ``conductor --help``.
+HELP = "run many seeded trials of a script on a local or existing Dask cluster"
+#: Text for ``conductor campaign --help``.
+DESCRIPTION = ("Run every trial of SPEC (a grid and/or seeded draws over --set paths) as an ordinary run with "
+               "its own output directory; collect one Parquet table, a plot and a console table. Rerunning "
+               "into the same --out resumes. See docs/campaigns.md.")
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add ``campaign`` to the ``conductor`` subcommands."""
-    p = sub.add_parser("campaign", help="run many seeded trials of a script on a local or existing Dask cluster")
+
+def arguments(p: argparse.ArgumentParser) -> None:
+    """The ``campaign`` subcommand's arguments."""
     p.add_argument("spec", help="campaign spec (configs/campaigns/*.yaml; docs/campaigns.md)")
     p.add_argument("--address", help="scheduler of an existing Dask cluster, e.g. tcp://127.0.0.1:8786 "
                                      "(default: start local workers on 127.0.0.1)")
