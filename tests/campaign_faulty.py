@@ -1,7 +1,7 @@
 """A stand script that can fail on purpose, for campaign tests: ``script.fault`` picks how.
 
     none            stand like scripts/stand.py for ``script.duration`` seconds
-    raise_in_build  RuntimeError in build(), before the driver is opened (no summary.json)
+    raise_in_build  RuntimeError in build(), before the driver is opened (bad input: exit 2, no summary.json)
     raise_mid_run   an algorithm raises after 0.1 s of run time (outcome ``error`` in summary.json)
     segfault        the interpreter crashes in build() (SIGSEGV), as a simulator's C code may
     hang            build() never returns (the campaign's timeout stops it)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -119,9 +120,10 @@ def test_embedded_cluster_records_every_failure_and_binds_only_loopback(tmp_path
     assert code == 0
     frame = results(tmp_path / "out")
     assert list(frame["param.script.fault"]) == ["none", "raise_in_build", "raise_mid_run", "segfault", "hang"]
-    assert list(frame["outcome"]) == ["completed", "error", "error", "crashed", "timeout"]
+    assert list(frame["outcome"]) == ["completed", "bad_input", "error", "crashed", "timeout"]
     assert frame.loc[0, "success"] and not frame.loc[1:, "success"].any()
-    assert frame.loc[1, "reason"] == "RuntimeError: raised in build on purpose"
+    assert re.search(r"build\(\) raised RuntimeError: raised in build on purpose \(at .*campaign_faulty\.py:\d+\)$",
+                     frame.loc[1, "reason"])  # bad input: the script and line are named
     assert frame.loc[2, "reason"] == "RuntimeError: raised mid-run on purpose"
     assert frame.loc[3, "reason"].startswith("killed by SIGSEGV in File ")
     assert frame.loc[3, "exit_code"] == -signal.SIGSEGV
@@ -131,7 +133,7 @@ def test_embedded_cluster_records_every_failure_and_binds_only_loopback(tmp_path
         assert {"config.yaml", "stdout.txt", "stderr.txt", "result.json"} <= {
             p.name for p in (tmp_path / "out" / "trials" / trial).iterdir()}
     assert (tmp_path / "out" / "trials" / frame.loc[0, "trial"] / "run.rrd").stat().st_size > 0  # record: true
-    assert "outcomes: completed 1, crashed 1, error 2, timeout 1" in capsys.readouterr().out
+    assert "outcomes: bad_input 1, completed 1, crashed 1, error 1, timeout 1" in capsys.readouterr().out
     assert (tmp_path / "out" / "headline.png").stat().st_size > 1000
     entities = {c.entity_path for c in RrdReader(tmp_path / "out" / "campaign.rrd").stream().to_chunks()}
     assert {"/headline", "/table", "/trials/success"} <= entities
