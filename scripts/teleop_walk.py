@@ -7,7 +7,7 @@ The operator publishes JSON such as ``{"steps": 4, "stride": 0.04}`` on
 ``conductor/<platform>/teleop/command`` and reads statuses on
 ``conductor/<platform>/teleop/status`` (``docs/teleop-and-streaming.md``).
 The gait (SSP, DSP, foot lift) is the walking script's, sized from the
-platform (``scripts/walk.py``); the CoM height is fixed for the whole run, fitted
+platform (``conductor_algorithms.walk_setup``); the CoM height is fixed for the whole run, fitted
 so that ``max_stride`` is within the legs' reach and joint limits. Every
 commanded plan is checked against the joint limits as the walking script's is.
 """
@@ -15,19 +15,17 @@ commanded plan is checked against the joint limits as the walking script's is.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from conductor.dashboard import recorded_names, setup_top_view, style_series, walking_blueprint
 from conductor.errors import ConfigError
-from conductor.script import load_script
 from conductor_algorithms.balance import Balance, BalanceParams
 from conductor_algorithms.teleop import TeleopLink, TeleopWalking
 from conductor_algorithms.walk_params import WalkingRobot
+from conductor_algorithms.walk_setup import WalkSettings, check_limits, com_offset, fit_com_height, walk_params
 
-WALK = load_script(Path(__file__).with_name("walk.py"))
 #: Steps of the walk the CoM height is fitted with.
 FIT_STEPS = 4
 
@@ -68,18 +66,18 @@ def build(ctx):
     rate = 1.0 / ctx.period
     terrain = ctx.config.world.terrain
     try:
-        sized = WALK.Params(planner=params.planner, steps=FIT_STEPS, stride=params.max_stride, ssp=params.ssp,
+        sized = WalkSettings(planner=params.planner, steps=FIT_STEPS, stride=params.max_stride, ssp=params.ssp,
                             dsp=params.dsp, foot_lift=params.foot_lift, com_height=params.com_height)
-        gait = WALK.walk_params(sized, ctx.platform)  # no ramp: a command starts with the robot standing
-        offset = tuple(WALK.com_offset(ctx.platform))
+        gait = walk_params(sized, ctx.platform)  # no ramp: a command starts with the robot standing
+        offset = tuple(com_offset(ctx.platform))
         if params.com_height is None:
             robot = WalkingRobot.from_platform(ctx.platform, offset, rate)
-            gait = WALK.fit_com_height(gait, robot, ctx.platform, terrain)
+            gait = fit_com_height(gait, robot, ctx.platform, terrain)
         ctx.add("estimator")
         ctx.add("posture", pose="home")
         teleop = ctx.add(TeleopWalking(ctx.platform, gait, params.teleop, terrain, offset, rate,
                                        ready_after=ctx.config.safety.ramp_time,
-                                       check_plan=lambda plan: WALK.check_limits(plan, ctx.platform)))
+                                       check_plan=lambda plan: check_limits(plan, ctx.platform)))
         if params.stabilize:
             ctx.add(Balance(ctx.platform, teleop.walk.plan.com_height, offset, params=params.balance, rate=rate))
     except (ConfigError, ValueError) as exc:

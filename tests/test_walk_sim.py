@@ -18,10 +18,18 @@ import pytest
 
 from conductor.cli import main
 from conductor.runtime import load_platform
-from conductor.script import load_script
 from conductor.world import Stairs, Terrain
 from conductor_algorithms.walk_params import WalkingRobot
 from conductor_algorithms.walk_plan import plan_walk
+from conductor_algorithms.walk_setup import (
+    LEG_EXTENSION,
+    WalkSettings,
+    check_limits,
+    com_offset,
+    fit_com_height,
+    platform_defaults,
+    walk_params,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "walk.py"
@@ -33,7 +41,7 @@ MARGIN = 0.1
 UNEVEN_SLOWDOWN = 1.5
 OVER_BAR = ("the planner rejects it before the robot moves: the follower lifts straight up over the bar with its "
             "sole 1.3 soles behind the support foot, so the pelvis must dip for reach and the lifted trailing leg "
-            "folds its ankle pitch beyond the declared -1.3 rad at every CoM height (scripts/walk.py check_limits; "
+            "folds its ankle pitch beyond the declared -1.3 rad at every CoM height (walk_setup.check_limits; "
             "docs/walking.md)")
 #: Known failures: (platform, simulator, scenario) -> reason.
 KNOWN = {
@@ -54,7 +62,7 @@ def scenario(name: str, platform_name: str) -> list[str]:
     if name == "turn":
         return ["script.steps=6", "script.turn=15"]
     tread = (1.0 + 2.0 * MARGIN) * sole
-    defaults = load_script(SCRIPT).platform_defaults(platform)
+    defaults = platform_defaults(platform)
     slow = [f"script.{k}={UNEVEN_SLOWDOWN * defaults[k]:.3f}" for k in ("ssp", "dsp")]
     if name == "stairs":  # one step-to pair per tread: 3 up, 3 down
         stride = tread / 2.0
@@ -136,16 +144,15 @@ def test_reach_following_pelvis_keeps_the_legs_within_their_share():
     the CoM dips below the constant height over the feet but never rises above it, and every leg joint
     stays within its limits."""
     platform = load_platform("mini_hubo")
-    module = load_script(SCRIPT)
     sets = dict(item.split("=", 1) for item in scenario("stairs", "mini_hubo"))
     stairs = Stairs(rise=HEIGHTS["mini_hubo"], run=float(sets["world.terrain.stairs.run"]),
                     landing=0.0, start_x=float(sets["world.terrain.stairs.start_x"]))
     terrain = Terrain(kind="stairs", stairs=stairs)
-    params = module.Params(ssp=float(sets["script.ssp"]), dsp=float(sets["script.dsp"]), steps=14, step_to=True,
+    params = WalkSettings(ssp=float(sets["script.ssp"]), dsp=float(sets["script.dsp"]), steps=14, step_to=True,
                            stride=float(sets["script.stride"]))
-    robot = WalkingRobot.from_platform(platform, tuple(module.com_offset(platform)), platform.control_rate)
-    walk = module.fit_com_height(module.walk_params(params, platform), robot, platform, terrain)
-    assert walk.leg_extension == module.LEG_EXTENSION  # no constant CoM height fits this walk
+    robot = WalkingRobot.from_platform(platform, tuple(com_offset(platform)), platform.control_rate)
+    walk = fit_com_height(walk_params(params, platform), robot, platform, terrain)
+    assert walk.leg_extension == LEG_EXTENSION  # no constant CoM height fits this walk
     plan = plan_walk(walk, robot, terrain)
     legs = platform.legs
     for foot, sign in ((plan.lfoot, 1.0), (plan.rfoot, -1.0)):
@@ -155,4 +162,4 @@ def test_reach_following_pelvis_keeps_the_legs_within_their_share():
     above = plan.com[:, 2] - plan.com_height
     assert np.all(above <= np.maximum(plan.lfoot[:, 2], plan.rfoot[:, 2]) + 1e-9)
     assert np.min(above - np.minimum(plan.lfoot[:, 2], plan.rfoot[:, 2])) < -0.01  # it does dip
-    module.check_limits(plan, platform)
+    check_limits(plan, platform)
