@@ -56,6 +56,8 @@ def test_driver_names_and_options_ranges():
     for cls in DRIVERS.values():
         assert issubclass(cls.Options, SimOptions)
         for f in dataclasses.fields(cls.Options):
+            if f.default is dataclasses.MISSING:  # a nested section (sensor models), checked on its own
+                continue
             assert f.metadata["min"] < f.default <= f.metadata["max"], f.name
 
 

@@ -9,7 +9,9 @@ import numpy as np
 
 from conductor.platform import Foot, Platform, Sensor, SensorKind
 from conductor.world import World
-from conductor_drivers.sim.gains import JointGains, PdController, check_stable, default_gains
+from conductor_drivers.sim.actuators import actuator_gains
+from conductor_drivers.sim.gains import JointGains, PdController, check_stable
+from conductor_drivers.sim.pushes import PushPlayer
 
 #: Accepted physics rates [Hz]; the default gains are stable down to the minimum.
 MIN_PHYSICS_RATE = 200.0
@@ -21,14 +23,17 @@ CAMERA_FOVY = 60.0
 class SimWorld(abc.ABC):
     """Base of :class:`~conductor_drivers.sim.world.PhysicsWorld` implementations.
 
-    Holds the platform, the terrain, the PD targets and the clock; a subclass
-    builds the simulator and implements :meth:`_step` and the sensor methods.
+    Holds the platform, the terrain, the PD targets, the pushes and the clock; a subclass
+    builds the simulator (with the world's payloads and self-collision setting) and
+    implements :meth:`_step` and the sensor methods.
 
     Args:
         platform: the robot.
-        world: terrain and gravity; ``None`` means flat ground.
+        world: terrain, gravity, pushes, payloads, actuators; ``None`` means flat ground.
         physics_rate: physics steps per simulated second [Hz].
-        gains: joint PD gains; ``None`` takes :func:`default_gains`.
+        gains: joint PD gains; ``None`` takes those of ``world.actuators``
+            (:func:`~conductor_drivers.sim.actuators.actuator_gains`), so the physics behind
+            the wire emulators gets the realistic servos from the world config too.
     """
 
     def __init__(self, platform: Platform, world: World | None, physics_rate: float, gains: JointGains | None):
@@ -41,9 +46,10 @@ class SimWorld(abc.ABC):
         self.timestep = 1.0 / physics_rate
         self.time = 0.0
         self._pending = 0.0  # requested but not yet stepped time [s]
-        self.gains = gains if gains is not None else default_gains(platform)
+        self.gains = gains if gains is not None else actuator_gains(platform, self.world.actuators)
         check_stable(self.gains, self.timestep, platform.joint_names)
         self.pd = PdController(self.gains, np.array(platform.home_pose()))
+        self.pushes = PushPlayer(self.world.push_schedule(), platform.base_link)
 
     def spawn_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Where the pelvis starts: position [m] and (w, x, y, z) orientation.
@@ -51,9 +57,12 @@ class SimWorld(abc.ABC):
         The sole centers stand on the ground under the origin in the home pose:
         the pelvis is ``home_base_height`` above that point along the ground
         normal, so on a slope the robot starts perpendicular to the incline.
+        Where the ground differs under the two soles (a plate under one foot), the
+        higher carries the robot and the other foot hangs above the lower ground.
         """
         terrain = self.world.terrain
-        ground = terrain.height_at(0.0, 0.0)
+        hip_y = self.platform.legs.hip_y
+        ground = max(terrain.height_at(0.0, 0.0), terrain.height_at(0.0, hip_y), terrain.height_at(0.0, -hip_y))
         on_slope = terrain.kind == "slope" and ground > 0.0
         pitch = -math.radians(terrain.slope_deg) if on_slope else 0.0
         height = self.platform.home_base_height

@@ -36,23 +36,62 @@ SERVO_FREQUENCY = 20.0
 #: Bound on ``(ω dt)² + 2 (kd / armature) dt``; the semi-implicit Euler step of
 #: the PD (and Bullet's motor update, the same recursion) diverges above 4.
 STABILITY_BOUND = 3.0
+#: Speed below which Coulomb friction ramps in (``tanh(v / FRICTION_SPEED)``) [rad/s].
+FRICTION_SPEED = 0.01
 
 
 @dataclass(frozen=True)
 class JointGains:
     """Per-joint PD gains and armature, in platform joint order.
 
+    The ideal servo is ``clip(kp e - kd v, ±torque_limit)``. A realistic one
+    (``motor_damping`` set, :mod:`.actuators`) is a voltage-driven DC motor behind a
+    gear: its controller's output ``u = clip(kp e' - kd v, ±torque_limit)`` is the
+    torque at stall, the back-EMF takes ``motor_damping · v`` off it (so the torque
+    falls to zero at the no-load speed: the torque–speed limit), Coulomb friction
+    ``coulomb · tanh(v / FRICTION_SPEED)`` opposes the motion, and the error
+    ``e' = sign(e) max(|e| − dead_band, 0)`` has the compliance margin and backlash taken off.
+
     Attributes:
         kp: proportional gains [N·m/rad].
-        kd: derivative gains [N·m·s/rad].
+        kd: derivative gains of the controller [N·m·s/rad].
         armature: reflected actuator inertia added to each joint [kg·m²].
-        torque_limit: torque clip of each joint [N·m].
+        torque_limit: torque clip of each joint (the stall torque of a realistic servo) [N·m].
+        motor_damping: back-EMF damping, stall torque over no-load speed [N·m·s/rad];
+            ``None`` for the ideal servo.
+        dead_band: position error without torque (compliance margin, backlash) [rad].
+        coulomb: Coulomb friction torque [N·m].
+        viscous: viscous joint friction [N·m·s/rad].
     """
 
     kp: np.ndarray
     kd: np.ndarray
     armature: np.ndarray
     torque_limit: np.ndarray
+    motor_damping: np.ndarray | None = None
+    dead_band: np.ndarray | None = None
+    coulomb: np.ndarray | None = None
+    viscous: np.ndarray | None = None
+
+    @property
+    def realistic(self) -> bool:
+        """Whether these are a realistic servo's gains (a DC motor model, not the ideal PD)."""
+        return self.motor_damping is not None
+
+    def drive_error(self, error: np.ndarray) -> np.ndarray:
+        """The position error the controller acts on, dead band taken off [rad]."""
+        if self.dead_band is None:
+            return error
+        return np.sign(error) * np.maximum(np.abs(error) - self.dead_band, 0.0)
+
+    def losses(self, v: np.ndarray) -> np.ndarray:
+        """Back-EMF and friction torque opposing the joint velocity ``v`` [N·m] (positive against +v)."""
+        out = self.motor_damping * v if self.motor_damping is not None else np.zeros_like(v)
+        if self.viscous is not None:
+            out = out + self.viscous * v
+        if self.coulomb is not None:
+            out = out + self.coulomb * np.tanh(v / FRICTION_SPEED)
+        return out
 
 
 def default_gains(platform: Platform, kp_scale: float = 1.0, kd_scale: float = 1.0) -> JointGains:
@@ -122,6 +161,11 @@ class PdController:
     def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Clipped PD torque for measured positions ``q`` [rad] and velocities ``v`` [rad/s]."""
         g = self.gains
+        if g.realistic:
+            tau = np.clip(g.kp * g.drive_error(self.targets - q) - g.kd * v, -g.torque_limit, g.torque_limit)
+            tau -= g.losses(v)
+            tau[~self.enabled] = 0.0
+            return tau
         tau = g.kp * (self.targets - q) - g.kd * v
         np.clip(tau, -g.torque_limit, g.torque_limit, out=tau)
         tau[~self.enabled] = 0.0

@@ -16,8 +16,11 @@ Model edits made with :class:`mujoco.MjSpec` before compiling:
 Fixed URDF links stay bodies (``fusestatic`` off), so an F/T site measures the
 wrench transmitted by the joint just above its link (for a foot: the weld of
 the sole plate to the ankle roll link), as a real sensor in that place would.
-The robot does not collide with itself (as in PyBullet without
-``URDF_USE_SELF_COLLISION``).
+The robot collides with itself only with ``world.self_collision`` (robot geoms
+then also carry the contact bit :data:`SELF_BIT`; MuJoCo never collides a body
+with its parent). A payload is a child body of its link with the box's mass and
+inertia and a geom that collides with nothing. Pushes are ``xfrc_applied`` at the
+pushed body's centre of mass, set every physics step (:class:`~.pushes.PushPlayer`).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ MAX_IMAGE_SIZE = (1280, 960)
 CAMERA_XYAXES = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 1.0])
 #: Height a ground ray starts from [m].
 RAY_TOP = 50.0
+#: Contact bit of robot geoms that collide with each other (``world.self_collision``).
+SELF_BIT = 2
 
 
 class MujocoWorld(SimWorld):
@@ -87,10 +92,13 @@ class MujocoWorld(SimWorld):
         root = self._body(spec, platform.base_link)
         root.add_freejoint()
         root.pos, root.quat = self.spawn_pose()
-        for geom in spec.geoms:  # robot geoms touch the terrain, never each other
+        self_bits = SELF_BIT if self.world.self_collision else 0
+        for geom in spec.geoms:  # robot geoms touch the terrain, and each other with self-collision
             if geom.contype or geom.conaffinity:
-                geom.contype, geom.conaffinity = 1, 0
-        for joint, armature, limit in zip(platform.joints, self.gains.armature, self.gains.torque_limit):
+                geom.contype, geom.conaffinity = 1 | self_bits, self_bits
+        # A realistic servo brakes beyond its stall torque (back-EMF): the actuator's range allows it.
+        force_range = (2.0 if self.gains.realistic else 1.0) * self.gains.torque_limit
+        for joint, armature, limit in zip(platform.joints, self.gains.armature, force_range):
             spec_joint = spec.joint(joint.name)
             if spec_joint is None:
                 raise ValueError(f"URDF {platform.urdf} has no joint {joint.name!r} of platform {platform.name}")
@@ -102,6 +110,13 @@ class MujocoWorld(SimWorld):
             self._add_sensor(spec, sensor)
         for foot in self.feet:
             self._body(spec, foot.link).add_site(name=f"sole_{foot.name}")
+        for i, payload in enumerate(self.world.payloads):
+            body = self._body(spec, payload.body).add_body(
+                name=f"payload_{i}", pos=payload.offset, ipos=[0.0, 0.0, 0.0], mass=payload.mass,
+                inertia=payload.inertia(), explicitinertial=True,
+            )
+            body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.5 * v for v in payload.size], contype=0,
+                          conaffinity=0, mass=0.0, rgba=[0.8, 0.2, 0.1, 1.0])
         self._add_terrain(spec, terrain.friction)
         return spec
 
@@ -175,17 +190,26 @@ class MujocoWorld(SimWorld):
                 if chain == top:
                     self._foot_of_body[b] = k
         self._soles = [m.site(f"sole_{foot.name}").id for foot in self.feet]
+        self._pushed = {name: m.body(name).id for name in self.pushes.bodies}
 
     # -- PhysicsWorld --------------------------------------------------------
 
     def _step(self, steps: int) -> None:
         m, d, pd = self.model, self.data, self.pd
-        for _ in range(steps):
+        for k in range(steps):
+            if self._pushed:
+                self._apply_pushes(self.time + k * self.timestep)
             d.ctrl[:] = pd.torque(d.qpos[self._qadr], d.qvel[self._dadr])
             mujoco.mj_step(m, d)
         # mj_step leaves sensors and contacts at the state before its integration:
         # recompute them so every reading describes the same (current) state.
         mujoco.mj_forward(m, d)
+
+    def _apply_pushes(self, time: float) -> None:
+        """Push forces of the physics step from ``time`` [s], at each pushed body's centre of mass."""
+        forces = self.pushes.forces(time, self.timestep, self.mass)
+        for name, body in self._pushed.items():
+            self.data.xfrc_applied[body, :3] = forces.get(name, 0.0)
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Measured (positions [rad], velocities [rad/s], actuator torques [N·m])."""
@@ -226,6 +250,7 @@ class MujocoWorld(SimWorld):
             if foot >= 0:
                 vertical[foot] += on_robot[2]
         zmp = center_of_pressure(np.reshape(points, (-1, 3)), np.asarray(normals))
+        mujoco.mj_subtreeVel(m, d)
         return Truth(
             base_position=d.xpos[self._root].copy(),
             base_rpy=rpy_from_quat(d.xquat[self._root]),
@@ -234,6 +259,10 @@ class MujocoWorld(SimWorld):
             foot_contact=(float(vertical[0]), float(vertical[1])),
             foot_positions=d.site_xpos[self._soles].copy(),
             foot_rotations=d.site_xmat[self._soles].reshape(2, 3, 3).copy(),
+            com_velocity=d.subtree_linvel[self._root].copy(),
+            angular_momentum=d.subtree_angmom[self._root].copy(),
+            push_force=self.pushes.force.copy(),
+            push_impulse=self.pushes.impulse,
         )
 
     def ground_height(self, x: float, y: float) -> float:

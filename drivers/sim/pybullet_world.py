@@ -34,9 +34,18 @@ F/T sensors read the reaction of the joint just above the sensor link (for a
 foot: the weld of the sole plate to the ankle roll link) with
 ``enableJointForceTorqueSensor``, moved to the sensor origin and negated into
 the ground-reaction convention. The IMU differentiates the
-sensor link's velocity over the last physics step of each :meth:`advance`. The robot does not collide
-with itself. Links without ``<inertial>`` get zero mass (PyBullet would give
+sensor link's velocity over the last physics step of each :meth:`advance`. The robot collides
+with itself only with ``world.self_collision`` (``URDF_USE_SELF_COLLISION``, a link never with its
+parent). Links without ``<inertial>`` get zero mass (PyBullet would give
 them 1 kg).
+
+World features. A payload is a box body of its own, fixed to its link by a constraint and
+filtered out of every collision. A push is ``applyExternalForce`` at the pushed link's centre
+of mass before every physics step it covers. Realistic servos (:mod:`.actuators`) keep the
+motor constraint: the back-EMF damping joins the velocity gain (so the constraint's force
+bound, the stall torque, limits drive and braking alike, where the motor model's
+``u − b v`` lets braking exceed it), and the dead band and Coulomb friction move the motor
+target like the sag: toward the measured angle by the dead band, by ``−friction/kp``.
 """
 
 from __future__ import annotations
@@ -52,7 +61,7 @@ from conductor.platform import Platform
 from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
-from conductor_drivers.sim.gains import SERVO_FREQUENCY, JointGains
+from conductor_drivers.sim.gains import FRICTION_SPEED, SERVO_FREQUENCY, JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
 
@@ -69,6 +78,8 @@ CAMERA_NEAR, CAMERA_FAR = 0.01, 30.0
 CONTACT_SINK = 0.0002
 #: Contact points the standing robot's weight shares (four corners of each sole).
 CONTACT_POINTS = 8
+#: Force bound of the constraint that fixes a payload to its link [N].
+PAYLOAD_CONSTRAINT_FORCE = 1e5
 #: Time constant of the low-pass on the motor torques that sets the servos' sag [s].
 SAG_TIME_CONSTANT = 1.0 / (2.0 * math.pi * SERVO_FREQUENCY)
 
@@ -125,9 +136,10 @@ class PybulletWorld(SimWorld):
             self._call(p.changeDynamics, body, -1, lateralFriction=terrain.friction)
             self._call(p.setCollisionFilterGroupMask, body, -1, 1 | TERRAIN_COLLISION_GROUP, -1)
         position, (w, x, y, z) = self.spawn_pose()
-        self.robot = self._call(
-            p.loadURDF, str(platform.urdf), position.tolist(), [x, y, z, w], flags=p.URDF_USE_INERTIA_FROM_FILE
-        )
+        flags = p.URDF_USE_INERTIA_FROM_FILE
+        if self.world.self_collision:
+            flags |= p.URDF_USE_SELF_COLLISION | p.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
+        self.robot = self._call(p.loadURDF, str(platform.urdf), position.tolist(), [x, y, z, w], flags=flags)
         self._map_links()
         for link in [-1] + list(range(self._call(p.getNumJoints, self.robot))):
             # Contact friction is the product of both sides' coefficients: the terrain's rules.
@@ -141,7 +153,14 @@ class PybulletWorld(SimWorld):
         self._sag_torque = np.zeros(len(self._joints))  # low-passed motor torques τ̂ [N·m]
         self._sag_alpha = 1.0 - math.exp(-self.timestep / SAG_TIME_CONSTANT)
         self._masses = np.array([self._call(p.getDynamicsInfo, self.robot, i)[0] for i in [-1] + self._all_links])
-        self.mass = float(self._masses.sum())
+        self._inertias = np.array([self._call(p.getDynamicsInfo, self.robot, i)[2] for i in [-1] + self._all_links])
+        self._payloads = [self._add_payload(payload) for payload in self.world.payloads]
+        self._payload_masses = np.array([payload.mass for payload in self.world.payloads])
+        self.mass = float(self._masses.sum() + self._payload_masses.sum())
+        self._pushed = {name: self._link_index(name) for name in self.pushes.bodies}
+        self._step_time = 0.0  # start of the next physics step [s]
+        self._q, self._v = (np.array(v) for v in zip(*[s[:2] for s in self._call(p.getJointStates, self.robot,
+                                                                                         self._joints)]))
         self._soften_terrain()
         self._set_servo_gains()
         self._apply_servos()
@@ -164,6 +183,27 @@ class PybulletWorld(SimWorld):
         return self._call(
             p.createMultiBody, 0.0, shape, visual, solid.center.tolist(), baseOrientation=[x, y, z, w]
         )
+
+    def _add_payload(self, payload) -> int:
+        """A payload box fixed to its link; it collides with nothing."""
+        half = [0.5 * v for v in payload.size]
+        shape = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
+        visual = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half, rgbaColor=[0.8, 0.2, 0.1, 1.0])
+        link = self._link_index(payload.body)
+        link_pos, link_quat = self._link_frame(link)
+        rot = quat_to_matrix(link_quat)
+        center = link_pos + rot @ np.array(payload.offset)
+        w, x, y, z = link_quat
+        body = self._call(p.createMultiBody, payload.mass, shape, visual, center.tolist(), baseOrientation=[x, y, z, w])
+        self._call(p.setCollisionFilterGroupMask, body, -1, 0, 0)
+        # Constraint frames are in the parent's centre-of-mass frame.
+        inertial_pos, inertial_orn = self._call(p.getDynamicsInfo, self.robot, link)[3:5]
+        inv_pos, inv_orn = p.invertTransform(inertial_pos, inertial_orn)
+        frame_pos, frame_orn = p.multiplyTransforms(inv_pos, inv_orn, payload.offset, [0, 0, 0, 1])
+        constraint = self._call(p.createConstraint, self.robot, link, body, -1, p.JOINT_FIXED, [0, 0, 0],
+                                frame_pos, [0, 0, 0], parentFrameOrientation=frame_orn)
+        self._call(p.changeConstraint, constraint, maxForce=PAYLOAD_CONSTRAINT_FORCE)
+        return body
 
     def _map_links(self) -> None:
         """Name lookups: joint indices in platform order, link indices by URDF link name."""
@@ -226,14 +266,21 @@ class PybulletWorld(SimWorld):
         diagonal = np.diag(mass_matrix)[6:]
         inertia = np.array([diagonal[self._movable.index(j)] for j in self._joints]) + self.gains.armature
         dt = self.timestep
-        self._position_gains = (self.gains.kp * dt * dt / inertia).tolist()
-        self._velocity_gains = (self.gains.kd * dt / inertia).tolist()
+        g = self.gains
+        damping = g.kd + (g.motor_damping if g.realistic else 0.0) + (g.viscous if g.viscous is not None else 0.0)
+        self._position_gains = (g.kp * dt * dt / inertia).tolist()
+        self._velocity_gains = (damping * dt / inertia).tolist()
 
     def _apply_servos(self) -> None:
         """Motor targets moved by the sag ``−τ̂/kp``; a disabled joint gets zero force and no sag."""
-        forces = np.where(self.pd.enabled, self.gains.torque_limit, 0.0)
+        g = self.gains
+        forces = np.where(self.pd.enabled, g.torque_limit, 0.0)
         self._sag_torque[~self.pd.enabled] = 0.0
-        targets = self.pd.targets - self._sag_torque / self.gains.kp
+        targets = self.pd.targets - self._sag_torque / g.kp
+        if g.realistic:
+            targets = self._q + g.drive_error(targets - self._q)
+            if g.coulomb is not None:
+                targets -= g.coulomb * np.tanh(self._v / FRICTION_SPEED) / g.kp
         self._call(
             p.setJointMotorControlArray, self.robot, self._joints, p.POSITION_CONTROL,
             targetPositions=targets.tolist(), targetVelocities=[0.0] * len(self._joints),
@@ -279,6 +326,7 @@ class PybulletWorld(SimWorld):
         self._apply_servos()
 
     def _step(self, steps: int) -> None:
+        self._step_time = self.time
         for _ in range(steps - 1):
             self._physics_step()
         if steps:
@@ -287,9 +335,20 @@ class PybulletWorld(SimWorld):
             self._velocity = {link: (self._link_velocity(link)[0], v) for link, v in previous.items()}
 
     def _physics_step(self) -> None:
-        """One Bullet step, then the servos' sag from the motor torques it produced."""
+        """Pushes, one Bullet step, then the servos' sag from the motor torques it produced."""
+        if self._pushed:
+            forces = self.pushes.forces(self._step_time, self.timestep, self.mass)
+            for name, force in forces.items():
+                link = self._pushed[name]
+                com = (self._call(p.getBasePositionAndOrientation, self.robot)[0] if link < 0
+                       else self._call(p.getLinkState, self.robot, link, computeForwardKinematics=True)[0])
+                self._call(p.applyExternalForce, self.robot, link, force.tolist(), com, p.WORLD_FRAME)
         self._call(p.stepSimulation)
-        torque = np.array([s[3] for s in self._call(p.getJointStates, self.robot, self._joints)])
+        self._step_time += self.timestep
+        states = self._call(p.getJointStates, self.robot, self._joints)
+        torque = np.array([s[3] for s in states])
+        if self.gains.realistic:
+            self._q, self._v = np.array([s[0] for s in states]), np.array([s[1] for s in states])
         self._sag_torque += self._sag_alpha * (torque - self._sag_torque)
         self._apply_servos()
 
@@ -352,13 +411,42 @@ class PybulletWorld(SimWorld):
             foot_contact=(float(vertical[0]), float(vertical[1])),
             foot_positions=np.array([frame[0] for frame in soles]),
             foot_rotations=np.array([quat_to_matrix(frame[1]) for frame in soles]),
+            **self._momentum(),
+            push_force=self.pushes.force.copy(),
+            push_impulse=self.pushes.impulse,
         )
 
+    def _bodies(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every rigid body (robot links, payloads): masses [kg], principal inertias [kg·m²], centre-of-mass
+        positions [m], inertial-frame orientations (x, y, z, w), linear and angular velocities."""
+        base_pos, base_orn = self._call(p.getBasePositionAndOrientation, self.robot)
+        base_lin, base_ang = self._call(p.getBaseVelocity, self.robot)
+        rows = [(base_pos, base_orn, base_lin, base_ang)]
+        for s in self._call(p.getLinkStates, self.robot, self._all_links, computeLinkVelocity=True,
+                            computeForwardKinematics=True):
+            rows.append((s[0], s[1], s[6], s[7]))
+        inertias = [self._inertias]
+        for body, payload in zip(self._payloads, self.world.payloads):
+            pos, orn = self._call(p.getBasePositionAndOrientation, body)
+            rows.append((pos, orn, *self._call(p.getBaseVelocity, body)))
+            inertias.append(payload.inertia()[None, :])
+        pos, orn, lin, ang = (np.array(column, dtype=float) for column in zip(*rows))
+        return np.concatenate([self._masses, self._payload_masses]), np.vstack(inertias), pos, orn, lin, ang
+
     def _com(self) -> np.ndarray:
-        base = self._call(p.getBasePositionAndOrientation, self.robot)[0]
-        states = self._call(p.getLinkStates, self.robot, self._all_links, computeForwardKinematics=True)
-        centers = np.array([base] + [s[0] for s in states])  # link inertial origins
-        return self._masses @ centers / self.mass
+        masses, _, centers, _, _, _ = self._bodies()
+        return masses @ centers / self.mass
+
+    def _momentum(self) -> dict[str, np.ndarray]:
+        """CoM velocity and angular momentum about the CoM of robot and payloads (:class:`Truth` fields)."""
+        masses, inertias, centers, orns, linear, angular = self._bodies()
+        com = masses @ centers / self.mass
+        velocity = masses @ linear / self.mass
+        spin = np.zeros(3)
+        for m, inertia, c, orn, v, w in zip(masses, inertias, centers, orns, linear, angular):
+            rot = quat_to_matrix(wxyz_from_xyzw(orn))
+            spin += m * np.cross(c - com, v - velocity) + rot @ (inertia * (rot.T @ w))
+        return {"com_velocity": velocity, "angular_momentum": spin}
 
     def ground_height(self, x: float, y: float) -> float:
         """Terrain height [m] under (x, y) from a downward ray that sees terrain bodies only."""

@@ -3,6 +3,9 @@
 Physics rate and control rate are independent: each :meth:`SimDriver.write`
 sends ``joint.*.cmd`` as PD targets and advances the world by one control
 period (``context.period``) in physics steps of ``1 / physics_rate``.
+``read()`` passes the encoders, F/T and IMU through the sensor models of
+``driver.options.sensors`` (:mod:`.sensor_models`, ideal by default); the
+``truth.*`` variables are never perturbed.
 """
 
 from __future__ import annotations
@@ -19,8 +22,10 @@ from conductor.errors import DriverError
 from conductor.platform import Platform
 from conductor.state import State, Variable
 from conductor.world import World
+from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.base_world import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, SimWorld
-from conductor_drivers.sim.gains import JointGains, default_gains
+from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.sensor_models import SensorModels, SensorPipeline
 
 #: Ground-truth variables every simulator driver fills, and their units.
 TRUTH_VARIABLES = (
@@ -37,6 +42,15 @@ TRUTH_VARIABLES = (
     Variable("truth.com.z", "m", "whole-body center of mass, world frame"),
     Variable("truth.lfoot.fz", "N", "vertical contact force on the left foot"),
     Variable("truth.rfoot.fz", "N", "vertical contact force on the right foot"),
+    *(Variable(f"truth.{foot}.{axis}", "m", f"{side} sole centre, world frame")
+      for foot, side in (("lfoot", "left"), ("rfoot", "right")) for axis in "xyz"),
+    *(Variable(f"truth.{foot}.{angle}", "rad", f"{side} sole {angle} (Rz·Ry·Rx convention)")
+      for foot, side in (("lfoot", "left"), ("rfoot", "right")) for angle in ("roll", "pitch", "yaw")),
+    *(Variable(f"truth.comvel.{axis}", "m/s", "whole-body CoM velocity, world frame") for axis in "xyz"),
+    *(Variable(f"truth.angmom.{axis}", "kg*m^2/s", "angular momentum about the whole-body CoM, world frame")
+      for axis in "xyz"),
+    *(Variable(f"truth.push.f{axis}", "N", "push force of the last physics step, world frame") for axis in "xyz"),
+    Variable("truth.push.impulse", "N*s", "push impulse applied since reset (sum of |force| dt)"),
 )
 
 
@@ -52,6 +66,8 @@ class SimOptions:
         kd_scale: factor on the damping of the default joint gains.
         camera_width: width of :meth:`SimDriver.camera_image` images [px].
         camera_height: height of :meth:`SimDriver.camera_image` images [px].
+        sensors: noise, bias, quantisation and latency of the encoders, F/T and IMU
+            (:mod:`~conductor_drivers.sim.sensor_models`; ideal by default).
     """
 
     physics_rate: float = field(default=1000.0, metadata={"min": MIN_PHYSICS_RATE, "max": MAX_PHYSICS_RATE})
@@ -59,6 +75,13 @@ class SimOptions:
     kd_scale: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
     camera_width: int = field(default=160, metadata={"min": 16, "max": 1280})
     camera_height: int = field(default=120, metadata={"min": 16, "max": 960})
+    sensors: SensorModels = field(default_factory=SensorModels)
+
+
+def rpy_from_matrix(rot: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw [rad] (Rz·Ry·Rx) of a rotation matrix."""
+    return np.array([np.arctan2(rot[2, 1], rot[2, 2]), np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0)),
+                     np.arctan2(rot[1, 0], rot[0, 0])])
 
 
 class SimDriver(Driver):
@@ -92,8 +115,9 @@ class SimDriver(Driver):
         if not isinstance(world, World):
             raise DriverError(f"{self.name}: context.world must be a conductor.world.World, got {type(world).__name__}")
         opts = self.options
-        gains = default_gains(self.platform, opts.kp_scale, opts.kd_scale)
+        self._sensors = SensorPipeline(opts.sensors)
         try:
+            gains = actuator_gains(self.platform, world.actuators, opts.kp_scale, opts.kd_scale)
             self.world = self._make_world(world, gains)
         except (ValueError, KeyError, RuntimeError) as exc:
             raise DriverError(f"{self.name}: cannot build platform {self.platform.name}: {exc}") from exc
@@ -108,18 +132,21 @@ class SimDriver(Driver):
 
     def read(self, state: State) -> None:
         """Fill joint, F/T, IMU and ``truth.*`` variables from the current physics step."""
-        world = self._require_world()
-        q, v, tau = world.joint_state()
+        world, sensors = self._require_world(), self._sensors
+        q, v, tau = sensors.encoders(*world.joint_state())
         state.assign("joint.*.pos", q)
         state.assign("joint.*.vel", v)
         state.assign("joint.*.tau", tau)
         for sensor in self.platform.sensors_of("ft"):
-            state.assign(f"ft.{sensor.name}.*", world.wrench(sensor.name))
+            state.assign(f"ft.{sensor.name}.*", sensors.wrench(sensor.name, world.wrench(sensor.name)))
         for sensor in self.platform.sensors_of("imu"):
-            state.assign(f"imu.{sensor.name}.*", np.concatenate(world.imu(sensor.name)))
+            state.assign(f"imu.{sensor.name}.*", sensors.imu(sensor.name, *world.imu(sensor.name)))
         truth = world.truth()
         values = np.concatenate(
-            [truth.zmp, truth.base_position, truth.base_rpy, truth.com, np.asarray(truth.foot_contact)]
+            [truth.zmp, truth.base_position, truth.base_rpy, truth.com, np.asarray(truth.foot_contact),
+             truth.foot_positions[0], truth.foot_positions[1],
+             rpy_from_matrix(truth.foot_rotations[0]), rpy_from_matrix(truth.foot_rotations[1]),
+             truth.com_velocity, truth.angular_momentum, truth.push_force, [truth.push_impulse]]
         )
         for variable, value in zip(TRUTH_VARIABLES, values):
             state[variable.name] = value

@@ -8,7 +8,7 @@ robot. Joint arrays are in platform joint order, in SI units.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -27,6 +27,10 @@ class Truth:
         foot_contact: (left, right) vertical contact force on each foot [N].
         foot_positions: sole centers (left, right) in the world [m], shape (2, 3).
         foot_rotations: sole frame orientations (left, right) in the world, shape (2, 3, 3).
+        com_velocity: velocity of the whole-body CoM (robot and payloads) [m/s], shape (3,).
+        angular_momentum: angular momentum about the whole-body CoM [kg·m²/s], shape (3,).
+        push_force: sum of the push forces of the last physics step [N], world frame, shape (3,).
+        push_impulse: push impulse applied since reset, the sum of |force| · time [N·s].
     """
 
     base_position: np.ndarray
@@ -36,6 +40,10 @@ class Truth:
     foot_contact: tuple[float, float]
     foot_positions: np.ndarray
     foot_rotations: np.ndarray
+    com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    push_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    push_impulse: float = 0.0
 
 
 class PhysicsWorld(Protocol):
