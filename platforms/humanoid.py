@@ -160,9 +160,11 @@ class _Builder:
         self.links: list[Link] = []
         self.joints: list[JointSpec] = []
 
-    def link(self, name: str, role: str, body: Box, collide: bool = False) -> None:
+    def link(self, name: str, role: str, body: Box, collide: bool = False, collision: Box | None = None) -> None:
+        """A link whose inertia and visual are ``body``; it collides as ``collision`` (default ``body``) if
+        ``collide``."""
         mass = self.spec.masses[role] * self.scale
-        self.links.append(Link(name, mass, body, (body,) if collide else (), (body,)))
+        self.links.append(Link(name, mass, body, ((collision or body),) if collide else (), (body,)))
 
     def joint(self, name, parent, child, origin, axis=Z, limits=None) -> None:
         self.joints.append(JointSpec(name, parent, child, origin, axis, limits))
@@ -273,7 +275,14 @@ def build_robot(spec: HumanoidSpec) -> Robot:
     b = _Builder(spec, _roles(spec))
     leg, torso = spec.leg, spec.torso
     pelvis = Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, leg.hip_z), (0.0, 0.0, -0.5 * leg.hip_z))
-    b.link("pelvis", "pelvis", pelvis, collide=True)
+    # The pelvis collides only from half a leg width above the hip points: a thigh's top edge,
+    # half a width off its axis, swings up to there as the hip pitches or rolls (the hip yaw and
+    # roll links do not collide). Its inertia and visual keep the whole box.
+    top = leg.hip_z - 0.5 * leg.width
+    if not top > 0.0:
+        raise ValueError(f"humanoid {spec.name}: hip_z must exceed half the leg width")
+    b.link("pelvis", "pelvis", pelvis, collide=True,
+           collision=Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, top), (0.0, 0.0, -0.5 * top)))
     for prefix, side, sign in SIDES:
         _leg(b, prefix, side, sign)
     waist = _limits(torso.limits, "WST", 1.0, Z, f"humanoid {spec.name}")

@@ -8,8 +8,8 @@ come from (*inferred* where no datasheet gives them):
 - **RX-28** (Mini-Hubo as built, protocol 1.0). The servo is a P controller on PWM with a
   dead band: torque is zero within the compliance margin and grows over the compliance slope
   to the full torque (ROBOTIS e-manual, RX-28 control table, factory margin 1 and slope 32
-  units of 0.29°). Stiffness ``kp = stall torque / (32 · 0.29°)``: 2.8 N·m / 0.162 rad
-  = 17.3 N·m/rad (the ideal PD has 56). Stall torque 2.8 N·m (28.3 kg·cm,
+  units of 300/1024° = 0.293°). Stiffness ``kp = stall torque / (32 · 0.293°)``: 2.8 N·m / 0.164 rad
+  = 17.1 N·m/rad (the ideal PD has 56). Stall torque 2.8 N·m (28.3 kg·cm,
   ``docs/platforms.md``; the e-manual gives 3.7 N·m at 18.5 V); no-load speed 85 rpm at
   18.5 V scaled to the same voltage, 85 · 2.8 / 3.7 = 64 rpm (inferred: a DC motor's stall
   torque and no-load speed both scale with the voltage). The punch (minimum torque at the
