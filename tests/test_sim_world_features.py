@@ -126,7 +126,7 @@ def test_payload_adds_its_weight_to_the_feet_and_moves_the_com(simulator):
 
 
 def test_realistic_gains_follow_the_servo_settings():
-    """RX-28: 2.8 N·m over the compliance slope (32 × 300/1024°); XM430: 4.1 N·m at full PWM (885 / (800/128) pulses)."""
+    """RX-28: 2.8 N·m over the compliance slope (32 × 300/1024°); XM430: 4.1 N·m at full PWM (885 / 6.25 pulses)."""
     rx = actuator_gains(MINI, Actuators(model="realistic"))
     xm = actuator_gains(MINI, Actuators(model="realistic", variant="xm430"))
     assert rx.kp == pytest.approx(17.1, abs=0.1)
