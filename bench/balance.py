@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != ROOT / "bench"]
 
 from conductor.cli import main
+from conductor.config import load_config
 from conductor.runtime import load_platform
 from conductor_algorithms.walk_setup import WalkSettings, platform_defaults, walk_params
 
@@ -64,7 +65,8 @@ def push_time(platform, walking: bool, seed: int, seeds: int) -> float:
     """When the push starts [s]: standing, in the first 0.5 s after the ramp and settle; walking,
     within the second step's SSP (spread over the seeds)."""
     share = (seed + 0.5) / seeds
-    walk = walk_params(WalkSettings(steps=4), platform, ramp_time=1.0)
+    ramp = load_config(ROOT / "configs" / f"{platform.name}_mujoco.yaml").safety.ramp_time
+    walk = walk_params(WalkSettings(steps=4), platform, ramp_time=ramp)
     if not walking:
         return walk.stand_before + 0.5 * share
     return walk.stand_before + walk.dsp + (walk.ssp + walk.dsp) + share * walk.ssp
