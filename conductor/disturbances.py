@@ -145,10 +145,12 @@ class Actuators:
         variant: hardware variant whose servos are modelled (e.g. ``rx28``, ``xm430``);
             empty: the platform's default.
         backlash: add the gear backlash of the servo model (a dead band around the target).
-        friction: add the viscous and Coulomb joint friction of the servo model.
+        coulomb: Coulomb joint friction as a share of each servo's stall torque (realistic model).
+        viscous: viscous joint friction [N·m·s/rad] (realistic model), beyond the motor's back-EMF.
     """
 
     model: Literal["ideal", "realistic"] = "ideal"
     variant: str = ""
     backlash: bool = False
-    friction: bool = False
+    coulomb: float = field(default=0.0, metadata={"min": 0.0, "max": 0.5})
+    viscous: float = field(default=0.0, metadata={"min": 0.0, "max": 1e4})

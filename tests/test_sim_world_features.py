@@ -139,6 +139,14 @@ def test_realistic_gains_follow_the_servo_settings():
     no_load = rx.torque_limit / rx.motor_damping
     assert np.allclose(pd.torque(np.full(len(MINI.joints), -1.0), no_load), 0.0, atol=1e-9)
     assert np.allclose(pd.torque(np.full(len(MINI.joints), -1.0), np.zeros(len(MINI.joints))), rx.torque_limit)
+    # Within the compliance margin no torque; friction opposes the motion.
+    inside = np.full(len(MINI.joints), -0.5 * rx.dead_band[0])
+    assert np.allclose(pd.torque(inside, np.zeros(len(MINI.joints))), 0.0)
+    rough = PdController(actuator_gains(MINI, Actuators(model="realistic", coulomb=0.02, viscous=0.1)),
+                         np.zeros(len(MINI.joints)))
+    moving = np.full(len(MINI.joints), 0.5)
+    extra = rough.torque(inside, moving) - pd.torque(inside, moving)
+    assert np.allclose(extra, -(0.02 * rx.torque_limit * np.tanh(0.5 / 0.01) + 0.1 * 0.5))
 
 
 @pytest.mark.parametrize("simulator", SIMULATORS)

@@ -31,8 +31,9 @@ come from (*inferred* where no datasheet gives them):
   reference facts).
 
 Every model's motor damping is stall torque over no-load speed (the DC motor's torque–speed
-line). With ``friction``, Coulomb friction of 1 % of the stall torque is added (inferred:
-no datasheet figure). The armature stays that of the ideal rule (physical, the rotor's).
+line). No datasheet gives the joints' friction: ``world.actuators.coulomb`` (a share of the
+stall torque) and ``viscous`` add it as the user sets it. The armature stays that of the ideal
+rule (physical, the rotor's).
 """
 
 from __future__ import annotations
@@ -47,8 +48,6 @@ from conductor.platform import Platform
 from conductor_drivers.sim.gains import JointGains, default_gains
 
 RPM = 2.0 * math.pi / 60.0
-#: Coulomb friction as a share of the stall torque (``actuators.friction``, inferred).
-COULOMB_SHARE = 0.01
 #: Harmonic-drive deflection at the joint's peak torque [rad] (inferred, module docstring).
 HARMONIC_DEFLECTION = 0.01
 #: Harmonic-drive joints: no-load speed as a multiple of the joint's reference speed limit (inferred).
@@ -106,7 +105,8 @@ def actuator_gains(platform: Platform, actuators: Actuators, kp_scale: float = 1
     dead_band = margin + (backlash if actuators.backlash else 0.0)
     return JointGains(kp=kp * kp_scale, kd=kd * kd_scale, armature=base.armature, torque_limit=limit,
                       motor_damping=damping, dead_band=dead_band,
-                      coulomb=COULOMB_SHARE * limit if actuators.friction else None)
+                      coulomb=actuators.coulomb * limit if actuators.coulomb > 0.0 else None,
+                      viscous=np.full(len(limit), actuators.viscous) if actuators.viscous > 0.0 else None)
 
 
 def _dynamixel(platform: Platform, variant: str):
