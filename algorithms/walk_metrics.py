@@ -21,6 +21,7 @@ import numpy as np
 from conductor.model import RobotModel
 from conductor.platform import Platform
 from conductor.rotations import quat_multiply, quat_to_matrix, yaw_of
+from conductor_algorithms.multibody_zmp import planned_multibody_zmp, zmp_from_momentum
 from conductor_algorithms.walk_plan import WalkPlan
 from conductor_algorithms.zmp import signed_distance, support_polygon
 
@@ -32,7 +33,7 @@ AIR_SHARE = 0.3
 FALL_NEAR = 0.75
 #: A ZMP closer than this to the support edge (or outside) is near the edge [m].
 NEAR_EDGE = 0.005
-#: Gravity of the multibody ZMP [m/s²].
+#: Gravity [m/s²].
 GRAVITY = 9.81
 FEET = (("left", "lfoot"), ("right", "rfoot"))
 
@@ -123,29 +124,23 @@ def true_soles(log, platform: Platform) -> list[list[tuple[float, float, tuple[n
 
 
 def multibody_zmp(log, mass: float, soles: list) -> np.ndarray:
-    """The ZMP of the whole body's true motion, per sample, world xy [m] (NaN without contact).
-
-    From the true CoM ``c``, momentum ``P = m ċ`` and centroidal angular momentum ``L``
-    (``truth.comvel.*``, ``truth.angmom.*``), their rates by central differences over the
-    log: the ground force ``f = Ṗ + m g ẑ`` and, on the plane of the loaded soles
-    (height ``z0``), ``p_x = c_x − ((c_z − z0) f_x + L̇_y) / f_z``,
-    ``p_y = c_y − ((c_z − z0) f_y − L̇_x) / f_z``. ``mass`` is the simulated mass [kg]
-    (robot and payloads).
-    """
-    t = log["time"].to_numpy()
-    c = log[[f"truth.com.{a}" for a in "xyz"]].to_numpy()
-    momentum = mass * log[[f"truth.comvel.{a}" for a in "xyz"]].to_numpy()
-    angular = log[[f"truth.angmom.{a}" for a in "xyz"]].to_numpy()
-    force = np.gradient(momentum, t, axis=0) + np.array([0.0, 0.0, mass * GRAVITY])
-    torque = np.gradient(angular, t, axis=0)
-    out = np.full((len(log), 2), np.nan)
-    for i, loaded in enumerate(soles):
-        if not loaded or force[i, 2] <= 0.0:
-            continue
-        height = c[i, 2] - np.mean([pose[1][2] for _, _, pose in loaded])
-        out[i, 0] = c[i, 0] - (height * force[i, 0] + torque[i, 1]) / force[i, 2]
-        out[i, 1] = c[i, 1] - (height * force[i, 1] - torque[i, 0]) / force[i, 2]
+    """The ZMP of the whole body's true motion, per sample, world xy [m] (NaN without contact):
+    :func:`~conductor_algorithms.multibody_zmp.zmp_from_momentum` of the true CoM, momentum
+    ``m ċ`` and centroidal angular momentum (``truth.com.*``, ``truth.comvel.*``, ``truth.angmom.*``)
+    on the plane of the loaded soles. ``mass`` is the simulated mass [kg] (robot and payloads).
+    Samples while a push acts are NaN: the momentum's rate then includes the push, not only the ground."""
+    plane = np.array([np.mean([pose[1][2] for _, _, pose in loaded]) if loaded else np.nan for loaded in soles])
+    out = zmp_from_momentum(log["time"].to_numpy(), log[[f"truth.com.{a}" for a in "xyz"]].to_numpy(),
+                            mass * log[[f"truth.comvel.{a}" for a in "xyz"]].to_numpy(),
+                            log[[f"truth.angmom.{a}" for a in "xyz"]].to_numpy(), mass, plane)
+    out[pushed_samples(log)] = np.nan
     return out
+
+
+def pushed_samples(log) -> np.ndarray:
+    """Samples a push acts on, or one tick next to one (the central differences reach a tick out), (N,)."""
+    pushed = np.linalg.norm(log[[f"truth.push.f{a}" for a in "xyz"]].to_numpy(), axis=1) > 0.0
+    return pushed | np.roll(pushed, 1) | np.roll(pushed, -1)
 
 
 def margins_to(points: np.ndarray, soles: list) -> np.ndarray:
@@ -240,13 +235,16 @@ def walk_figures(log, plan: WalkPlan, platform: Platform, safety, world) -> dict
     com = com_errors(log)
     out["com_error_rms_m"], out["com_error_max_m"] = com["rms"], com["max"]
     out.update(travel(log, plan, platform))
+    planned = np.linalg.norm(planned_multibody_zmp(plan, platform) - plan.zmp_ref, axis=1)
+    out["plan_multibody_zmp_error_max_m"] = float(np.nanmax(planned))  # §5.2: the legs' mass, the plan alone
     if "truth.lfoot.roll" in log:
         true_com = com_errors(log, "truth.com")
         out["com_error_truth_rms_m"], out["com_error_truth_max_m"] = true_com["rms"], true_com["max"]
         soles = true_soles(log, platform)
         out.update(margin_figures(margins_to(log[["truth.zmp.x", "truth.zmp.y"]].to_numpy(), soles), "truth_cop"))
         mass = RobotModel(platform).total_mass + sum(p.mass for p in world.payloads)
-        out.update(margin_figures(margins_to(multibody_zmp(log, mass, soles), soles), "multibody_zmp"))
+        quiet = ~pushed_samples(log)  # the multibody ZMP's figures leave out the pushes' ticks
+        out.update(margin_figures(margins_to(multibody_zmp(log, mass, soles), soles)[quiet], "multibody_zmp"))
         out["max_foot_tilt_deg"] = max_foot_tilt_deg(soles)
         out["truth_touchdowns"] = count_landings(log, platform, plan.params.ssp, prefix="truth")
     if "truth.push.impulse" in log:
