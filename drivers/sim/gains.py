@@ -117,7 +117,10 @@ def check_stable(gains: JointGains, timestep: float, joint_names: list[str]) -> 
         ValueError: naming the stiffest joint and the physics rate it needs.
     """
     stiffness = gains.kp / gains.armature * timestep**2
-    damping = 2.0 * gains.kd / gains.armature * timestep
+    kd = gains.kd + (gains.motor_damping if gains.realistic else 0.0)
+    if gains.viscous is not None:
+        kd = kd + gains.viscous
+    damping = 2.0 * kd / gains.armature * timestep
     worst = int(np.argmax(stiffness + damping))
     value = stiffness[worst] + damping[worst]
     if value > STABILITY_BOUND:
