@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from conductor.model import RobotModel
 from conductor.platform import Platform
-from conductor_algorithms.walk_plan import WalkPlan
+from conductor_algorithms.walk_plan import LEFT, RIGHT, WalkPlan
 
 #: Gravity [m/s²].
 GRAVITY = 9.81
@@ -49,7 +49,7 @@ def _quat(rpy: np.ndarray) -> np.ndarray:
 
 def planned_multibody_zmp(plan: WalkPlan, platform: Platform) -> np.ndarray:
     """The multibody ZMP of ``plan``'s joint trajectory, per sample (x, y) [m], on the plane of the
-    lower sole (the support sole on flat ground)."""
+    support sole (in double support, midway between the two soles' heights)."""
     model = RobotModel(platform)
     q = np.tile(np.array(platform.home_pose()), (len(plan), 1))
     for j, name in enumerate(plan.joint_names):
@@ -63,5 +63,6 @@ def planned_multibody_zmp(plan: WalkPlan, platform: Platform) -> np.ndarray:
         h = pin.computeCentroidalMomentum(model.model, model.data, config, v)
         com[k] = model.data.com[0]
         momentum[k], angular[k] = h.linear, h.angular
-    plane = np.minimum(plan.lfoot[:, 2], plan.rfoot[:, 2])
+    plane = np.where(plan.support == LEFT, plan.lfoot[:, 2],
+                     np.where(plan.support == RIGHT, plan.rfoot[:, 2], 0.5 * (plan.lfoot[:, 2] + plan.rfoot[:, 2])))
     return zmp_from_momentum(plan.t, com, momentum, angular, model.total_mass, plane)
