@@ -103,7 +103,8 @@ CASES = [pytest.param(p, s, n, id=f"{p}-{s}-{n}",
 @pytest.mark.slow
 @pytest.mark.parametrize("platform,simulator,name", CASES)
 def test_walks(tmp_path, platform, simulator, name):
-    """No fall; ZMP in the support polygon >= 98 %; CoM within 2 cm RMS; distance and turn within 10 %."""
+    """No fall; ZMP in the support polygon >= 98 %; CoM within 2 cm RMS (estimated and true); distance and
+    turn within 10 %; touchdowns (F/T and contact truth) equal to the planned steps."""
     summary = walk(tmp_path, f"{platform}_{simulator}.yaml", scenario(name, platform))
     figures = summary["script"]
     assert summary["outcome"] == "completed", summary["message"]
@@ -116,6 +117,9 @@ def test_walks(tmp_path, platform, simulator, name):
         assert figures["planned_turn_deg"] == pytest.approx(90.0)
         assert figures["turn_deg"] == pytest.approx(figures["planned_turn_deg"], rel=0.1)
     assert figures["steps"] == figures["planned_steps"]
+    # On simulator truth too: the true CoM within 2 cm RMS, as many touchdowns on the contacts as planned.
+    assert figures["com_error_truth_rms_m"] <= 0.02
+    assert figures["truth_touchdowns"] == figures["planned_steps"]
 
 
 BAD = [
