@@ -275,12 +275,13 @@ def build_robot(spec: HumanoidSpec) -> Robot:
     b = _Builder(spec, _roles(spec))
     leg, torso = spec.leg, spec.torso
     pelvis = Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, leg.hip_z), (0.0, 0.0, -0.5 * leg.hip_z))
-    # The pelvis collides only from half a leg width above the hip points: a thigh's top edge,
-    # half a width off its axis, swings up to there as the hip pitches or rolls (the hip yaw and
-    # roll links do not collide). Its inertia and visual keep the whole box.
-    top = leg.hip_z - 0.5 * leg.width
+    # The pelvis collides only from w/√2 above the hip points (w the leg width): a thigh's top
+    # corners are w/√2 from its hip point, and rise up to there under any hip rotation (pitch and
+    # roll together: Mini-Hubo's stairs reach -1.3 and 0.35 rad). The hip yaw and roll links do not
+    # collide; the pelvis's inertia and visual keep the whole box.
+    top = leg.hip_z - leg.width / math.sqrt(2.0)
     if not top > 0.0:
-        raise ValueError(f"humanoid {spec.name}: hip_z must exceed half the leg width")
+        raise ValueError(f"humanoid {spec.name}: hip_z must exceed the leg width / sqrt(2)")
     b.link("pelvis", "pelvis", pelvis, collide=True,
            collision=Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, top), (0.0, 0.0, -0.5 * top)))
     for prefix, side, sign in SIDES:

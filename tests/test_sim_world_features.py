@@ -54,6 +54,34 @@ def test_self_collision_finds_no_pair_in_the_home_pose(simulator, name):
         world.close()
 
 
+def posed(world, pose: np.ndarray) -> None:
+    """Put the robot in ``pose`` [rad] without stepping."""
+    if isinstance(world, MujocoWorld):
+        import mujoco
+
+        world.data.qpos[world._qadr] = pose
+        mujoco.mj_forward(world.model, world.data)
+    else:
+        import pybullet as p
+
+        for joint, q in zip(world._joints, pose):
+            p.resetJointState(world.robot, joint, q, physicsClientId=world.client)
+
+
+@pytest.mark.parametrize("simulator", SIMULATORS)
+def test_a_thigh_raised_and_rolled_does_not_touch_the_pelvis(simulator):
+    """Mini-Hubo's stairs plan lifts a knee to hip pitch -1.3 rad with hip roll 0.35 rad: no self-contact."""
+    pose = np.array(MINI.home_pose())
+    for joint, q in (("LHP", -1.3), ("LHR", 0.35), ("LKN", 2.0)):
+        pose[MINI.joint_names.index(joint)] = q
+    world = SIMULATORS[simulator](MINI, World(self_collision=True))
+    try:
+        posed(world, pose)
+        assert self_contacts(world) == set()
+    finally:
+        world.close()
+
+
 @pytest.mark.parametrize("simulator", SIMULATORS)
 def test_self_collision_is_active_when_on_and_off_by_default(simulator):
     """Legs crossed by the hip rolls: the thighs/shins touch with self-collision on, never with it off."""
@@ -64,16 +92,7 @@ def test_self_collision_is_active_when_on_and_off_by_default(simulator):
     for on in (True, False):
         world = SIMULATORS[simulator](MINI, World(self_collision=on))
         try:
-            if simulator == "mujoco":
-                world.data.qpos[world._qadr] = pose
-                import mujoco
-
-                mujoco.mj_forward(world.model, world.data)
-            else:
-                import pybullet as p
-
-                for joint, q in zip(world._joints, pose):
-                    p.resetJointState(world.robot, joint, q, physicsClientId=world.client)
+            posed(world, pose)
             found[on] = self_contacts(world)
         finally:
             world.close()

@@ -15,8 +15,8 @@
       <geometry><box size="0.2 0.287 0.1645"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.05475000000000001" rpy="0 0 0"/>
-      <geometry><box size="0.2 0.287 0.10950000000000001"/></geometry>
+      <origin xyz="0.0 0.0 -0.04335912703473989" rpy="0 0 0"/>
+      <geometry><box size="0.2 0.287 0.08671825406947978"/></geometry>
     </collision>
   </link>
   <joint name="LHY" type="revolute">

@@ -15,8 +15,8 @@
       <geometry><box size="0.18 0.277 0.1675"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.058750000000000004" rpy="0 0 0"/>
-      <geometry><box size="0.18 0.277 0.11750000000000001"/></geometry>
+      <origin xyz="0.0 0.0 -0.04839466094067263" rpy="0 0 0"/>
+      <geometry><box size="0.18 0.277 0.09678932188134526"/></geometry>
     </collision>
   </link>
   <joint name="LHY" type="revolute">

@@ -15,8 +15,8 @@
       <geometry><box size="0.06 0.11080000000000001 0.035"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.00875" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.11080000000000001 0.0175"/></geometry>
+      <origin xyz="0.0 0.0 -0.0051256313292354205" rpy="0 0 0"/>
+      <geometry><box size="0.06 0.11080000000000001 0.010251262658470841"/></geometry>
     </collision>
   </link>
   <joint name="LHY" type="revolute">
