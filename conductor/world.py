@@ -184,8 +184,9 @@ class World:
         pushes: pushes at given times (``{time, body, force or velocity_change, duration}``).
         random_pushes: seeded random pushes, added to ``pushes``.
         payloads: rigid boxes fixed to links (a tool box on the hands or trunk).
-        self_collision: the robot's links collide with each other (the simulators' contact
-            filter; the platforms' geoms do not overlap in the home pose).
+        self_collision: the robot's links collide with each other, a link never with its parent
+            (the platforms' geoms do not overlap in the home pose; every walk of docs/walking.md
+            passes with it). ``false`` reproduces figures measured before 2026-12-17.
         actuators: ideal or realistic joint servos.
     """
 
@@ -194,7 +195,7 @@ class World:
     pushes: list[Push] = field(default_factory=list)
     random_pushes: RandomPushes = field(default_factory=RandomPushes)
     payloads: list[Payload] = field(default_factory=list)
-    self_collision: bool = False
+    self_collision: bool = True
     actuators: Actuators = field(default_factory=Actuators)
 
     def push_schedule(self) -> list[Push]:

@@ -83,7 +83,7 @@ def test_a_thigh_raised_and_rolled_does_not_touch_the_pelvis(simulator):
 
 
 @pytest.mark.parametrize("simulator", SIMULATORS)
-def test_self_collision_is_active_when_on_and_off_by_default(simulator):
+def test_self_collision_is_active_when_on_and_absent_when_off(simulator):
     """Legs crossed by the hip rolls: the thighs/shins touch with self-collision on, never with it off."""
     pose = np.array(MINI.home_pose())
     pose[MINI.joint_names.index("LHR")] = -0.35
@@ -98,6 +98,7 @@ def test_self_collision_is_active_when_on_and_off_by_default(simulator):
             world.close()
     assert any("thigh" in a or "shin" in a for pair in found[True] for a in pair), found[True]
     assert found[False] == set()
+    assert World().self_collision  # the default
 
 
 @pytest.mark.parametrize("simulator", SIMULATORS)
