@@ -1,6 +1,7 @@
 """Balance baseline with today's stabilizer: largest survived pushes, the RX-28 walk, the §5.7 terrains.
 
     python bench/balance.py [--platforms mini_hubo drc_hubo] [--seeds 2] [--iterations 6] [--out runs/balance]
+                            [--set world.self_collision=false ...]
 
 Every trial is one ``conductor run configs/<platform>_mujoco.yaml scripts/walk.py`` in lockstep,
 judged by its ``summary.json`` (``survived``: completed without a fall).
@@ -47,11 +48,15 @@ INCH = 0.0254
 SLOWDOWN = 1.5
 
 
+#: ``--set`` overrides added to every run (the command line's ``--set``).
+EXTRA: list[str] = []
+
+
 def run(platform: str, sets: list[str], out: Path) -> dict:
     """One walk; its ``summary.json`` figures (``{}`` when the run was rejected)."""
     args = ["run", str(ROOT / "configs" / f"{platform}_mujoco.yaml"), str(ROOT / "scripts" / "walk.py"),
             "--out", str(out), "--quiet", "--set", "record.rerun=false"]
-    for item in sets:
+    for item in sets + EXTRA:
         args += ["--set", item]
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()) as err:
         code = main(args)
@@ -148,7 +153,9 @@ def main_bench() -> None:
     parser.add_argument("--only", choices=["pushes", "rx28", "terrain"], nargs="+",
                         default=["pushes", "rx28", "terrain"])
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "balance")
+    parser.add_argument("--set", action="append", default=[], help="override added to every run (KEY=VALUE)")
     args = parser.parse_args()
+    EXTRA[:] = args.set
     args.out.mkdir(parents=True, exist_ok=True)
     results: dict = {"load_average_start": os.getloadavg()}
     with tempfile.TemporaryDirectory() as tmp:
