@@ -155,8 +155,9 @@ def margins_to(points: np.ndarray, soles: list) -> np.ndarray:
 def margin_figures(margin: np.ndarray, name: str) -> dict[str, float]:
     """``<name>_inside_pct``, ``<name>_margin_p5_m`` and ``<name>_near_edge_pct`` (closer than
     :data:`NEAR_EDGE` to the edge, or outside) of per-sample margins [m]."""
-    return {f"{name}_inside_pct": float(100.0 * np.mean(margin >= 0.0)),
-            f"{name}_margin_p5_m": float(np.percentile(margin, 5)),
+    with np.errstate(invalid="ignore"):  # -inf samples (no contact) interpolate to -inf or NaN, as they should
+        p5 = float(np.percentile(margin, 5))
+    return {f"{name}_inside_pct": float(100.0 * np.mean(margin >= 0.0)), f"{name}_margin_p5_m": p5,
             f"{name}_near_edge_pct": float(100.0 * np.mean(margin < NEAR_EDGE))}
 
 
