@@ -20,7 +20,9 @@ the run stops within a tick or two of it, naming the file and the errno:
 - before each flush the free space of the output file system is compared with
   :data:`HEADROOM` flushes (the largest seen so far): below that the run stops
   *before* the disk is full, so the last rows, the ``.rrd`` footer and
-  ``summary.json`` still fit and the ``.rrd`` stays valid;
+  ``summary.json`` still fit and the ``.rrd`` stays valid; flushes the loop
+  queued before it saw the failure go to Parquet only (the ``.rrd`` rows, with
+  the 3D robot, are the large part), so a fast loop cannot spend that room;
 - a rerun write error cannot be caught from Python (rerun 0.41 logs it and its
   file writer thread ends); it shows as a flush that fails or does not finish
   within :data:`RERUN_FLUSH_TIMEOUT`. The stream is then abandoned: after such a
@@ -188,11 +190,12 @@ class Recorder:
                                        file=str(self.out_dir)))
 
     def _write(self, rows: np.ndarray, ticks: np.ndarray) -> None:
+        failed_before = self.failure is not None
         self._check_space(rows.nbytes)
         written, rrd_before, parts_bytes = 0, self._rrd_size(), 0
         if self._parquet:
             written, parts_bytes = self._write_part(rows, ticks)
-        if self.rec is not None:
+        if self.rec is not None and not failed_before:
             sent = self._send_rerun(rows)
             written = written if self.config.parquet else sent
         self._largest_flush = max(self._largest_flush, parts_bytes + self._rrd_size() - rrd_before)
