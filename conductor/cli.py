@@ -140,6 +140,17 @@ def _run(args: argparse.Namespace) -> int:
     return result.exit_status
 
 
+def _rounded(value):
+    """A figure for the console: floats to 4 significant digits (summary.json keeps full precision)."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(str(_rounded(v)) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_rounded(v)}" for k, v in value.items()) + "}"
+    return value
+
+
 def _report(result) -> None:
     """What happened, and only that: outcome, loop figures, warnings, script figures, files written."""
     summary = result.summary
@@ -157,7 +168,7 @@ def _report(result) -> None:
     figures = summary.get("script")
     for key, value in (figures.items() if isinstance(figures, dict) else ()):
         if key != "path":
-            print(f"{key}: {value}")
+            print(f"{key}: {_rounded(value)}")
     if summary.get("summary_error"):
         print(f"conductor: error: could not write the summary: {summary['summary_error']}", file=sys.stderr)
     print(f"wrote {', '.join(result.written)}" if result.written else "wrote nothing")
