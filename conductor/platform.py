@@ -7,6 +7,7 @@ model (a URDF). Tier-specific tables (Dynamixel servo ids, CAN boards) hang off
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -38,6 +39,70 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class CameraIntrinsics:
+    """A pinhole camera: image size, field of view and how its optical axis sits in its link.
+
+    Square pixels and the principal point at the image center, so the horizontal field of
+    view fixes the focal length. Pixel coordinates: ``u`` to the right, ``v`` down, pixel
+    ``(i, j)`` spans ``[i, i + 1) x [j, j + 1)``; a point ``(X, Y, Z)`` of the optical frame
+    (x right, y down, z along the optical axis) lands at ``u = cx + fx X / Z``, ``v = cy + fy Y / Z``.
+
+    The optical axis is the link's +x pitched down by ``tilt_deg`` about the link's y axis
+    (a pan/tilt head held at a fixed tilt); image right is the link's -y.
+
+    Attributes:
+        width: image width [px].
+        height: image height [px].
+        hfov_deg: horizontal field of view [deg].
+        tilt_deg: optical axis below the link's +x [deg], positive looking down.
+    """
+
+    width: int
+    height: int
+    hfov_deg: float
+    tilt_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (self.width >= 8 and self.height >= 8):
+            raise ValueError(f"camera: image {self.width}x{self.height} px is smaller than 8x8")
+        if not 1.0 <= self.hfov_deg <= 170.0:
+            raise ValueError(f"camera: hfov_deg {self.hfov_deg} is outside [1, 170]")
+        if not -90.0 <= self.tilt_deg <= 90.0:
+            raise ValueError(f"camera: tilt_deg {self.tilt_deg} is outside [-90, 90]")
+
+    @property
+    def fx(self) -> float:
+        """Horizontal focal length [px]."""
+        return 0.5 * self.width / math.tan(math.radians(self.hfov_deg) / 2.0)
+
+    @property
+    def fy(self) -> float:
+        """Vertical focal length [px] (square pixels: ``fx``)."""
+        return self.fx
+
+    @property
+    def cx(self) -> float:
+        """Principal point, horizontal [px]."""
+        return 0.5 * self.width
+
+    @property
+    def cy(self) -> float:
+        """Principal point, vertical [px]."""
+        return 0.5 * self.height
+
+    @property
+    def vfov_deg(self) -> float:
+        """Vertical field of view [deg] (what MuJoCo's ``fovy`` and PyBullet's ``fov`` take)."""
+        return math.degrees(2.0 * math.atan(0.5 * self.height / self.fy))
+
+    def optical_axes(self) -> tuple[tuple[float, float, float], ...]:
+        """The optical frame's x (right), y (down) and z (forward) axes in the link frame."""
+        tilt = math.radians(self.tilt_deg)
+        c, s = math.cos(tilt), math.sin(tilt)
+        return (0.0, -1.0, 0.0), (-s, 0.0, -c), (c, 0.0, -s)
+
+
+@dataclass(frozen=True)
 class Sensor:
     """A sensor mounted on a link of the robot model.
 
@@ -45,11 +110,17 @@ class Sensor:
         name: sensor name used in state variables, e.g. ``"lfoot"``.
         kind: ``"ft"`` (6-axis force/torque), ``"imu"`` or ``"camera"``.
         link: URDF link the sensor frame is attached to.
+        camera: a camera's intrinsics and tilt; required for ``kind == "camera"``, else None.
     """
 
     name: str
     kind: SensorKind
     link: str
+    camera: CameraIntrinsics | None = None
+
+    def __post_init__(self) -> None:
+        if (self.kind == "camera") != (self.camera is not None):
+            raise ValueError(f"sensor {self.name}: a camera sensor needs intrinsics and only a camera has them")
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,14 @@ where the stairs and obstacles are. All lengths in metres, x forward, z up.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
+
+from conductor.obstacle_field import ObstacleField
+
+#: Colour of terrain solids (stairs, slopes, boxes without a colour), red, green, blue [0, 1].
+TERRAIN_COLOR = (0.55, 0.45, 0.35)
 
 
 @dataclass
@@ -21,6 +27,8 @@ class Box:
         length: size along x [m].
         width: size along y [m].
         height: size along z; the top is at this height [m].
+        color: red, green, blue in [0, 1] as the simulators draw it; empty: the terrain's colour
+            (:data:`TERRAIN_COLOR`).
     """
 
     x: float = field(default=0.3, metadata={"min": -100.0, "max": 100.0})
@@ -28,6 +36,16 @@ class Box:
     length: float = field(default=0.05, metadata={"min": 0.001, "max": 10.0})
     width: float = field(default=0.3, metadata={"min": 0.001, "max": 10.0})
     height: float = field(default=0.02, metadata={"min": 0.001, "max": 2.0})
+    color: list[float] = field(default_factory=list, metadata={"min": 0.0, "max": 1.0})
+
+    def __post_init__(self) -> None:
+        if self.color and len(self.color) != 3:
+            raise ValueError(f"color: expected [red, green, blue], got {self.color}")
+
+    @property
+    def rgb(self) -> tuple[float, float, float]:
+        """The colour the simulators draw [0, 1]: :attr:`color`, else :data:`TERRAIN_COLOR`."""
+        return tuple(self.color) if self.color else TERRAIN_COLOR
 
 
 @dataclass
@@ -72,20 +90,22 @@ class Terrain:
     """Ground shape.
 
     Attributes:
-        kind: ``flat``, ``stairs``, ``boxes`` or ``slope``.
+        kind: ``flat``, ``stairs``, ``boxes``, ``field`` or ``slope``.
         friction: Coulomb friction coefficient of every surface.
         stairs: staircase geometry when ``kind == "stairs"``.
         boxes: obstacles when ``kind == "boxes"``.
         slope_deg: inclination about y (uphill along +x) when ``kind == "slope"`` [deg].
         slope_start_x: where the incline begins [m].
+        field: the seeded obstacle field when ``kind == "field"`` (:mod:`conductor.obstacle_field`).
     """
 
-    kind: Literal["flat", "stairs", "boxes", "slope"] = "flat"
+    kind: Literal["flat", "stairs", "boxes", "field", "slope"] = "flat"
     friction: float = field(default=1.0, metadata={"min": 0.0, "max": 5.0})
     stairs: Stairs = field(default_factory=Stairs)
     boxes: list[Box] = field(default_factory=list)
     slope_deg: float = field(default=5.0, metadata={"min": -30.0, "max": 30.0})
     slope_start_x: float = field(default=0.3, metadata={"min": -100.0, "max": 100.0})
+    field: ObstacleField = dataclasses.field(default_factory=ObstacleField)  # last: it shadows field() below it
 
     def obstacles(self) -> list[Box]:
         """Every box in the world (stairs included), for simulators and planners."""
@@ -93,6 +113,9 @@ class Terrain:
             return self.stairs.boxes()
         if self.kind == "boxes":
             return list(self.boxes)
+        if self.kind == "field":
+            color = list(self.field.color)
+            return [Box(x, y, length, width, height, color) for x, y, length, width, height in self.field.layout()]
         return []
 
     def height_at(self, x: float, y: float) -> float:

@@ -7,9 +7,13 @@ distribution is Hubo2+'s (openHubo) plus the DRC wrist roll, scaled to the
 published 48 kg. Torque limits follow Hubo2+ (openHubo, partly *inferred*);
 speed limits are *inferred*. See ``docs/platforms.md``.
 
+The head camera's size, field of view and tilt are *chosen* (no source gives them):
+640×480, 60° across, looking 30° down.
+
 ``hardware`` is empty: the CAN board table is wired in by the lead.
 """
 
+from conductor.platform import CameraIntrinsics
 from conductor_platforms.description import Limits
 from conductor_platforms.hubo_can_boards import DRC_HUBO
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
@@ -76,6 +80,9 @@ SPEC = HumanoidSpec(
     total_mass=48.0,
 )
 
+#: The head camera (chosen).
+CAMERA = CameraIntrinsics(width=640, height=480, hfov_deg=60.0, tilt_deg=30.0)
+
 #: The DRC-Hubo platform.
-PLATFORM = make_platform(SPEC, "DRC-Hubo, 27 DOF on CAN, 48 kg", bend=0.3, wrist_ft=True,
+PLATFORM = make_platform(SPEC, "DRC-Hubo, 27 DOF on CAN, 48 kg", bend=0.3, wrist_ft=True, camera=CAMERA,
                          hardware={"hubo_can": DRC_HUBO})

@@ -8,9 +8,13 @@ everything is scaled to the thesis total of 42 kg without battery. Torque
 limits: openHubo (hip roll/pitch and knee 95 N·m, shoulder pitch 35, wrists 9);
 others and all speed limits are *inferred*. See ``docs/platforms.md``.
 
+The head camera's size, field of view and tilt are *chosen* (no source gives them):
+640×480, 60° across, looking 30° down.
+
 ``hardware`` is empty: the CAN board table is wired in by the lead.
 """
 
+from conductor.platform import CameraIntrinsics
 from conductor_platforms.description import Limits
 from conductor_platforms.hubo_can_boards import HUBO2
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
@@ -83,5 +87,9 @@ SPEC = HumanoidSpec(
     total_mass=42.0,
 )
 
+#: The head camera (chosen).
+CAMERA = CameraIntrinsics(width=640, height=480, hfov_deg=60.0, tilt_deg=30.0)
+
 #: The Hubo2+ platform.
-PLATFORM = make_platform(SPEC, "Hubo2+, 38 DOF on CAN, 42 kg", bend=0.3, wrist_ft=True, hardware={"hubo_can": HUBO2})
+PLATFORM = make_platform(SPEC, "Hubo2+, 38 DOF on CAN, 42 kg", bend=0.3, wrist_ft=True, camera=CAMERA,
+                         hardware={"hubo_can": HUBO2})

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from conductor.platform import Foot, Joint, LegGeometry, Platform, Sensor
+from conductor.platform import CameraIntrinsics, Foot, Joint, LegGeometry, Platform, Sensor
 from conductor_platforms.description import Box, JointSpec, Limits, Link, Robot
 
 SIDES = (("L", "left", 1.0), ("R", "right", -1.0))
@@ -323,7 +323,7 @@ def home_pose(spec: HumanoidSpec, bend: float) -> tuple[dict[str, float], float]
     return home, leg.hip_z + (leg.thigh + leg.shin) * math.cos(bend) + leg.ankle_z
 
 
-def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: bool,
+def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: bool, camera: CameraIntrinsics,
                   hardware: dict | None = None) -> Platform:
     """The :class:`Platform` of ``spec``: joints and limits read off the robot description.
 
@@ -332,6 +332,7 @@ def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: b
         description: one line for ``conductor platforms``.
         bend: home-pose hip pitch magnitude [rad] (see :func:`home_pose`).
         wrist_ft: whether the hands carry F/T sensors ``lwrist``/``rwrist``.
+        camera: intrinsics and tilt of the head camera ``head`` on the ``camera`` link.
         hardware: tier tables (``"dynamixel"``, ``"hubo_can"``) for ``Platform.hardware``.
     """
     robot = build_robot(spec)
@@ -341,7 +342,7 @@ def make_platform(spec: HumanoidSpec, description: str, bend: float, wrist_ft: b
     sensors = [Sensor("lfoot", "ft", "left_foot"), Sensor("rfoot", "ft", "right_foot")]
     if wrist_ft:
         sensors += [Sensor("lwrist", "ft", "left_hand"), Sensor("rwrist", "ft", "right_hand")]
-    sensors += [Sensor("pelvis", "imu", "pelvis"), Sensor("head", "camera", "camera")]
+    sensors += [Sensor("pelvis", "imu", "pelvis"), Sensor("head", "camera", "camera", camera)]
     home, height = home_pose(spec, bend)
     return Platform(
         name=spec.name,

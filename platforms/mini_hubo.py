@@ -9,9 +9,14 @@ plus brackets and the battery in the torso) scaled to the thesis total of
 0.167 s/60° ≈ 6.3 rad/s). Position limits are *inferred* ranges inside the
 RX-28's 300° travel. See ``docs/platforms.md``.
 
+The head camera is the thesis's 320×240 CMOS camera (appendix A); its field of
+view and tilt are *chosen* (the thesis gives neither): 60° across, looking 35°
+down so that the floor from ≈0.27 m to ≈2.2 m ahead fills the image.
+
 ``hardware["dynamixel"]`` is the servo table of ``mini_hubo_servos.py``.
 """
 
+from conductor.platform import CameraIntrinsics
 from conductor_platforms.description import Limits
 from conductor_platforms.humanoid import ArmSpec, HumanoidSpec, LegSpec, TorsoSpec, make_platform
 from conductor_platforms.mini_hubo_servos import DYNAMIXEL
@@ -73,8 +78,11 @@ SPEC = HumanoidSpec(
     total_mass=3.0,
 )
 
+#: The head camera: thesis image size, chosen field of view and tilt.
+CAMERA = CameraIntrinsics(width=320, height=240, hfov_deg=60.0, tilt_deg=35.0)
+
 #: The Mini-Hubo platform.
 PLATFORM = make_platform(
-    SPEC, "Mini-Hubo, 22 Dynamixel RX-28 servos, 3.0 kg", bend=0.35, wrist_ft=False,
+    SPEC, "Mini-Hubo, 22 Dynamixel RX-28 servos, 3.0 kg", bend=0.35, wrist_ft=False, camera=CAMERA,
     hardware={"dynamixel": DYNAMIXEL},
 )

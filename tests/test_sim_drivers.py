@@ -161,11 +161,12 @@ def test_bad_world_and_use_before_configure_raise(make_driver):
     driver.safe_state()  # never raises, even unconfigured
 
 
-def test_camera_image_has_the_configured_size(make_driver):
-    driver = make_driver({"camera_width": 64, "camera_height": 48})
+def test_camera_image_has_the_declared_size(make_driver):
+    driver = make_driver()
     run(driver, 0.05)
     try:
         image = driver.camera_image("head")
     except DriverError as exc:
         pytest.skip(f"headless rendering unavailable: {exc}")
-    assert image.shape == (48, 64, 3) and image.dtype == np.uint8 and image.std() > 10.0
+    camera = driver.platform.sensors_of("camera")[0].camera
+    assert image.shape == (camera.height, camera.width, 3) and image.dtype == np.uint8 and image.std() > 10.0

@@ -1,4 +1,4 @@
-"""Terrain, friction and the head camera in both physics worlds (on Mini-Hubo, the lightest robot)."""
+"""Terrain and friction in both physics worlds (on Mini-Hubo, the lightest robot; the camera: test_camera_render.py)."""
 
 from __future__ import annotations
 
@@ -83,20 +83,6 @@ def test_torque_off_collapses_and_torque_on_holds(make_world):
     assert stiff.truth().base_position[2] > 0.98 * home
     _, _, tau = limp.joint_state()
     assert np.all(tau == 0.0)
-
-
-def test_head_camera_sees_sky_above_and_ground_below(make_world):
-    world = make_world(World(terrain=TERRAINS["stairs"]))
-    try:
-        image = world.camera_image("head", 96, 72)
-    except RuntimeError as exc:  # no headless GL on this machine
-        pytest.skip(f"headless rendering unavailable: {exc}")
-    assert image.shape == (72, 96, 3) and image.dtype == np.uint8
-    top, bottom = image[:12].astype(float), image[-24:].astype(float)
-    # Looking ahead along +x with z up: uniform sky at the top, textured floor and stairs below.
-    assert top.std() < 5.0
-    assert bottom.std() > 15.0
-    assert abs(top.mean() - bottom.mean()) > 20.0
 
 
 def test_imu_orientation_matches_the_truth(make_world):

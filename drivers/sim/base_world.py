@@ -7,15 +7,13 @@ import math
 
 import numpy as np
 
-from conductor.platform import Foot, Platform, Sensor, SensorKind
+from conductor.platform import CameraIntrinsics, Foot, Platform, Sensor, SensorKind
 from conductor.world import World
 from conductor_drivers.sim.gains import JointGains, PdController, check_stable, default_gains
 
 #: Accepted physics rates [Hz]; the default gains are stable down to the minimum.
 MIN_PHYSICS_RATE = 200.0
 MAX_PHYSICS_RATE = 20000.0
-#: Vertical field of view of every head camera [deg].
-CAMERA_FOVY = 60.0
 
 
 class SimWorld(abc.ABC):
@@ -95,6 +93,11 @@ class SimWorld(abc.ABC):
             if sensor.kind == "ft" and foot.ft_sensor == sensor.name and foot.link == sensor.link:
                 return np.array([0.0, 0.0, foot.ft_height])
         return np.zeros(3)
+
+    def camera(self, name: str) -> tuple[Sensor, CameraIntrinsics]:
+        """The camera sensor ``name`` and its declared intrinsics (both simulators render from them)."""
+        sensor = self.sensor(name, "camera")
+        return sensor, sensor.camera
 
     def sensor(self, name: str, kind: SensorKind) -> Sensor:
         """The platform sensor ``name`` of ``kind``; ``KeyError`` names the platform otherwise."""

@@ -32,7 +32,7 @@ import numpy as np
 from conductor.platform import Platform, Sensor
 from conductor.rotations import rpy_from_quat
 from conductor.world import World
-from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
+from conductor_drivers.sim.base_world import SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
@@ -41,8 +41,6 @@ from conductor_drivers.sim.world import Truth
 TERRAIN_GROUP = 2
 #: Largest camera image [px]; MuJoCo sizes its offscreen buffer at compile time.
 MAX_IMAGE_SIZE = (1280, 960)
-#: Camera frame in its link: looks along link +x with link +z up (MuJoCo cameras look along -z).
-CAMERA_XYAXES = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 1.0])
 #: Height a ground ray starts from [m].
 RAY_TOP = 50.0
 
@@ -115,10 +113,12 @@ class MujocoWorld(SimWorld):
         kind, name = sensor.kind, sensor.name
         body = self._body(spec, sensor.link)
         if kind == "camera":
+            # A MuJoCo camera looks along its -z with +y up: the optical frame (x right, y down,
+            # z forward) with y and z flipped.
+            right, down, forward = (np.array(a) for a in sensor.camera.optical_axes())
             quat = np.zeros(4)
-            xyz = CAMERA_XYAXES
-            mujoco.mju_mat2Quat(quat, np.column_stack([xyz[:3], xyz[3:], np.cross(xyz[:3], xyz[3:])]).ravel())
-            body.add_camera(name=name, quat=quat, fovy=CAMERA_FOVY)
+            mujoco.mju_mat2Quat(quat, np.column_stack([right, -down, -forward]).ravel())
+            body.add_camera(name=name, quat=quat, fovy=sensor.camera.vfov_deg)
             return
         body.add_site(name=name, pos=self.sensor_origin(sensor))
         site = mujoco.mjtObj.mjOBJ_SITE
@@ -152,7 +152,7 @@ class MujocoWorld(SimWorld):
         for i, solid in enumerate(terrain_solids(self.world.terrain)):
             world.add_geom(
                 name=f"terrain_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=solid.half_size, pos=solid.center,
-                quat=solid.quaternion_wxyz(), rgba=[0.55, 0.45, 0.35, 1.0], **common,
+                quat=solid.quaternion_wxyz(), rgba=list(solid.rgba), **common,
             )
         sun = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
         world.add_light(name="sun", type=sun, dir=[0.3, 0.2, -1.0], pos=[0, 0, 5], castshadow=False)
@@ -246,11 +246,12 @@ class MujocoWorld(SimWorld):
         )
         return RAY_TOP - distance if distance >= 0.0 else float("nan")
 
-    def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
-        """RGB uint8 image (height, width, 3) from camera ``sensor``, rendered offscreen."""
-        self.sensor(sensor, "camera")
+    def camera_image(self, sensor: str) -> np.ndarray:
+        """RGB uint8 image (height, width, 3) from camera ``sensor`` at its declared size, rendered offscreen."""
+        _, camera = self.camera(sensor)
+        width, height = camera.width, camera.height
         if width > MAX_IMAGE_SIZE[0] or height > MAX_IMAGE_SIZE[1]:
-            raise ValueError(f"camera image {width}x{height} exceeds the MuJoCo limit {MAX_IMAGE_SIZE}")
+            raise ValueError(f"camera {sensor!r} image {width}x{height} exceeds the MuJoCo limit {MAX_IMAGE_SIZE}")
         renderer = self._renderers.get((width, height))
         if renderer is None:
             try:

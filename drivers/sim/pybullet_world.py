@@ -51,7 +51,7 @@ import pybullet_data
 from conductor.platform import Platform
 from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor.world import World
-from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
+from conductor_drivers.sim.base_world import SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import SERVO_FREQUENCY, JointGains
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
@@ -159,7 +159,7 @@ class PybulletWorld(SimWorld):
     def _add_solid(self, solid) -> int:
         half = solid.half_size.tolist()
         shape = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
-        visual = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.45, 0.35, 1.0])
+        visual = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half, rgbaColor=list(solid.rgba))
         w, x, y, z = solid.quaternion_wxyz()
         return self._call(
             p.createMultiBody, 0.0, shape, visual, solid.center.tolist(), baseOrientation=[x, y, z, w]
@@ -367,17 +367,19 @@ class PybulletWorld(SimWorld):
         )[0]
         return float(hit[3][2]) if hit[0] >= 0 else float("nan")
 
-    def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
-        """RGB uint8 image (height, width, 3) from the camera link, looking along its +x, +z up."""
-        link = self._link_index(self.sensor(sensor, "camera").link)
-        pos, quat = self._link_frame(link)
+    def camera_image(self, sensor: str) -> np.ndarray:
+        """RGB uint8 image (height, width, 3) from camera ``sensor`` at its declared size and tilt (TinyRenderer)."""
+        spec, camera = self.camera(sensor)
+        pos, quat = self._link_frame(self._link_index(spec.link))
         rot = quat_to_matrix(quat)
-        view = p.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
-        projection = p.computeProjectionMatrixFOV(CAMERA_FOVY, width / height, CAMERA_NEAR, CAMERA_FAR)
+        _, down, forward = (rot @ np.array(a) for a in camera.optical_axes())
+        view = p.computeViewMatrix(pos.tolist(), (pos + forward).tolist(), (-down).tolist())
+        projection = p.computeProjectionMatrixFOV(camera.vfov_deg, camera.width / camera.height,
+                                                  CAMERA_NEAR, CAMERA_FAR)
         _, _, rgba, _, _ = self._call(
-            p.getCameraImage, width, height, view, projection, renderer=p.ER_TINY_RENDERER
+            p.getCameraImage, camera.width, camera.height, view, projection, renderer=p.ER_TINY_RENDERER
         )
-        return np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3].copy()
+        return np.reshape(np.asarray(rgba, dtype=np.uint8), (camera.height, camera.width, 4))[:, :, :3].copy()
 
     def close(self) -> None:
         """Disconnect this world's PyBullet client."""

@@ -50,15 +50,11 @@ class SimOptions:
         kp_scale: factor on the stiffness of the default joint gains
             (:func:`~conductor_drivers.sim.gains.default_gains`).
         kd_scale: factor on the damping of the default joint gains.
-        camera_width: width of :meth:`SimDriver.camera_image` images [px].
-        camera_height: height of :meth:`SimDriver.camera_image` images [px].
     """
 
     physics_rate: float = field(default=1000.0, metadata={"min": MIN_PHYSICS_RATE, "max": MAX_PHYSICS_RATE})
     kp_scale: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
     kd_scale: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
-    camera_width: int = field(default=160, metadata={"min": 16, "max": 1280})
-    camera_height: int = field(default=120, metadata={"min": 16, "max": 960})
 
 
 SimOptionsT = TypeVar("SimOptionsT", bound=SimOptions)
@@ -156,10 +152,10 @@ class SimDriver(Driver[SimOptionsT]):
         self._sim_time = self.world.time
 
     def camera_image(self, sensor: str) -> np.ndarray | None:
-        """The head camera image at the configured size (RGB, H×W×3 uint8)."""
+        """Camera ``sensor``'s image at its declared size (RGB, H×W×3 uint8)."""
         self.require("camera_image()", Phase.CONFIGURED, Phase.ACTIVE, Phase.LATCHED)
         try:
-            return self.world.camera_image(sensor, self.options.camera_width, self.options.camera_height)
+            return self.world.camera_image(sensor)
         except (KeyError, ValueError, RuntimeError) as exc:
             raise DriverError.setup(f"{self.name} camera {sensor!r}", str(exc),
                                     hint="MUJOCO_GL=egl (headless) and the platform's camera sensors") from exc

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conductor.world import Terrain
+from conductor.world import TERRAIN_COLOR, Terrain
 
 #: Length of the slope's incline [m] (it is a box, not an infinite plane).
 SLOPE_LENGTH = 20.0
@@ -31,11 +31,13 @@ class Solid:
         half_size: half extents along the box axes [m], shape (3,).
         pitch: rotation of the box about the world y axis [rad]
             (positive pitch tilts +x downward, right-hand rule).
+        rgba: colour the simulators draw, red, green, blue, alpha [0, 1].
     """
 
     center: np.ndarray
     half_size: np.ndarray
     pitch: float = 0.0
+    rgba: tuple[float, float, float, float] = (*TERRAIN_COLOR, 1.0)
 
     def quaternion_wxyz(self) -> np.ndarray:
         """Orientation as a (w, x, y, z) quaternion."""
@@ -53,6 +55,7 @@ def terrain_solids(terrain: Terrain) -> list[Solid]:
         Solid(
             center=np.array([b.x, b.y, b.height / 2]),
             half_size=np.array([b.length / 2, b.width / 2, b.height / 2]),
+            rgba=(*b.rgb, 1.0),
         )
         for b in terrain.obstacles()
     ]

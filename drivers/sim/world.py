@@ -79,8 +79,9 @@ class PhysicsWorld(Protocol):
         """Height [m] of the terrain surface under (x, y), found by a downward ray
         that ignores the robot; NaN if the ray hits nothing."""
 
-    def camera_image(self, sensor: str, width: int, height: int) -> np.ndarray:
-        """RGB uint8 image (height, width, 3) rendered headless from camera ``sensor``."""
+    def camera_image(self, sensor: str) -> np.ndarray:
+        """RGB uint8 image (height, width, 3) rendered headless from camera ``sensor`` with the
+        intrinsics and tilt the platform declares (:class:`conductor.platform.CameraIntrinsics`)."""
 
     def close(self) -> None:
         """Free the simulator."""
