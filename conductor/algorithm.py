@@ -18,13 +18,17 @@ from __future__ import annotations
 import abc
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from conductor.errors import StateError
 from conductor.platform import Platform
 from conductor.state import Schema, State, Variable
+
+if TYPE_CHECKING:
+    from conductor.camera import Frame
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,9 @@ class Algorithm(abc.ABC):
             or patterns, each a group of its own named by itself.
         finite: True for algorithms with a task that ends (a walk); the run stops
             early once every finite algorithm is :meth:`done`.
+        reads_images: cameras whose frames this algorithm reads (:mod:`conductor.camera`).
+        frames: camera name → latest :class:`~conductor.camera.Frame`, filled by the run's
+            camera feed for an algorithm with :attr:`reads_images`; no entry before the first frame.
     """
 
     #: Registry name, e.g. ``"posture"``.
@@ -74,6 +81,8 @@ class Algorithm(abc.ABC):
     reads: Sequence[str] = ()
     writes: Mapping[str, str | Sequence[str]] | Sequence[str] = ()
     finite: bool = False
+    reads_images: Sequence[str] = ()
+    frames: Mapping[str, Frame] = MappingProxyType({})
 
     def __init__(self, platform: Platform):
         self.platform = platform

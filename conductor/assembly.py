@@ -4,7 +4,8 @@
 ``conductor check`` does, so the two accept and reject the same input with the
 same message. It resolves the platform and driver (naming the config file and
 field when one is unknown or they do not fit together), validates the driver's
-options, loads and builds the script (its parameters, its algorithms), builds
+options, loads and builds the script (its parameters, its algorithms), sets up
+the camera feed when an algorithm reads images (:mod:`conductor.camera`), builds
 the schema and binds every algorithm to it, and checks the stream section as the
 streamer will. It opens no device and no socket and writes nothing.
 """
@@ -17,6 +18,7 @@ from types import ModuleType
 from typing import Any
 
 from conductor import registry
+from conductor.camera import CameraFeed, camera_feed
 from conductor.config import RunConfig
 from conductor.driver import Driver, DriverContext
 from conductor.errors import ConfigError, DriverError, PluginError
@@ -46,6 +48,7 @@ class Assembly:
         schema: every state variable of the run, algorithms bound to it.
         stages: loop timing stages.
         blueprint: the script's rerun blueprint, or None.
+        camera: the camera feed, None when nothing reads or records a camera.
     """
 
     config: RunConfig
@@ -59,6 +62,7 @@ class Assembly:
     schema: Schema
     stages: list[str]
     blueprint: Any = None
+    camera: CameraFeed | None = None
 
 
 def load_platform(name: str) -> Platform:
@@ -94,9 +98,10 @@ def build_driver(config: RunConfig, platform: Platform, period: float, config_na
                           f"{platform.name!r}: {exc}") from None
 
 
-def run_schema(platform: Platform, driver: Driver, algorithms: list) -> Schema:
-    """The run's variables: the platform's, the driver's extras, algorithm outputs and ``loop.*``."""
+def run_schema(platform: Platform, driver: Driver, algorithms: list, camera: CameraFeed | None = None) -> Schema:
+    """The run's variables: the platform's, the driver's extras, algorithm outputs, ``camera.*`` and ``loop.*``."""
     extra = driver.extra_variables() + [v for a in algorithms for v in a.outputs()]
+    extra += camera.variables() if camera is not None else []
     return Schema.for_platform(platform, extra + timing_variables(stage_names(algorithms)))
 
 
@@ -136,9 +141,12 @@ def assemble(*, config: RunConfig, script: str | Path | None, config_name: str =
     module = load_script(script) if script is not None else None
     if module is not None:
         build_script(module, ctx)  # the script validates its parameters and adds its algorithms
-    schema = run_schema(platform, driver, ctx.algorithms)
+    camera = camera_feed(config.camera, platform, driver, ctx.algorithms, period, config_name)  # None: no camera
+    schema = run_schema(platform, driver, ctx.algorithms, camera)
     for algorithm in ctx.algorithms:
         algorithm.bind(schema)  # a variable the platform lacks fails here, naming it
+    if camera is not None:
+        camera.bind(schema)
     schema.resolve(driver.provides())
     for x, y in ctx.points2d.values():
         schema.resolve([x, y])
@@ -146,4 +154,4 @@ def assemble(*, config: RunConfig, script: str | Path | None, config_name: str =
     blueprint = module.blueprint(ctx) if module is not None and hasattr(module, "blueprint") else None
     return Assembly(config, config_name, platform, period, driver, ctx, module,
                     Path(module.__file__) if module is not None else None, schema,
-                    stage_names(ctx.algorithms), blueprint)
+                    stage_names(ctx.algorithms), blueprint, camera)

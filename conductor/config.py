@@ -22,6 +22,7 @@ from typing import Any, Literal
 import yaml
 
 from conductor import shipped
+from conductor.camera import CameraConfig
 from conductor.errors import ConfigError
 from conductor.streaming import StreamConfig
 from conductor.typed import from_data
@@ -109,6 +110,7 @@ class RunConfig:
         record: outputs.
         world: terrain (simulators build it, planners read it).
         stream: live state streaming over Zenoh (off by default).
+        camera: camera frame rate and recording (cameras run only when something reads them).
         script: parameters of the script, validated by the script.
     """
 
@@ -119,6 +121,7 @@ class RunConfig:
     record: RecordConfig = field(default_factory=RecordConfig)
     world: World = field(default_factory=World)
     stream: StreamConfig = field(default_factory=StreamConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
     script: dict[str, Any] = field(default_factory=dict)
 
 

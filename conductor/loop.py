@@ -4,6 +4,7 @@ One tick (see ``docs/architecture.md``)::
 
     clock.wait(k)          wall clock: sleep to the deadline; lockstep: no wait
     driver.read(state)     measured joints, F/T, IMU
+    camera.capture         every N ticks, the cameras' frames (only when a camera is read)
     algorithm.step(state)  each algorithm in script order
     safety.apply(state)    joint.*.ref -> joint.*.cmd (NaN rejected, ramp, limits)
     safety.check_fall      tilt / base height
@@ -25,6 +26,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from conductor.algorithm import Algorithm
+from conductor.camera import CameraFeed
 from conductor.driver import Driver
 from conductor.recording import Recorder
 from conductor.safety import Safety
@@ -95,10 +97,12 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
              state: State, timer: TickTimer, *, period: float, lockstep: bool, duration: float | None,
              max_duration: float, home_height: float, progress: bool = False,
              expected_duration: float | None = None, stop: StopRequest | None = None,
-             on_tick: Callable[[int, State], None] | None = None) -> LoopResult:
+             on_tick: Callable[[int, State], None] | None = None,
+             camera: CameraFeed | None = None) -> LoopResult:
     """Run ticks until ``duration`` (or every algorithm is done, ``max_duration``, or a stop request).
 
-    The driver must be active and ``state`` must hold a first read.
+    The driver must be active and ``state`` must hold a first read. ``camera`` takes
+    its frames right after the read (its time counts in the ``read`` stage).
     ``expected_duration`` [s] is what the progress line counts to (default: the limit).
     """
     clock = LockstepClock(period) if lockstep else WallClock(period)
@@ -116,6 +120,8 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
         timer.begin(clock.wait(tick))
         state["time"] = tick * period
         driver.read(state)
+        if camera is not None:
+            camera.capture(tick, state)
         timer.lap("read")
         for stage, algorithm in zip(stages[1:-2], algorithms):
             algorithm.step(state)

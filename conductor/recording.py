@@ -8,7 +8,8 @@ the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
 flushes those too. Files are written by a background thread, so a flush costs
 the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
 The same rows go to rerun as scalar series under ``state/<variable path>`` on
-the ``sim_time`` timeline.
+the ``sim_time`` timeline; :meth:`Recorder.log_at` queues other timed logs (camera
+frames, :mod:`conductor.camera`) to the same writer thread.
 
 When writing fails (disk full, a file size limit), the first failure is kept
 as :attr:`Recorder.failure` and the next :meth:`Recorder.record` raises it, so
@@ -34,6 +35,7 @@ from __future__ import annotations
 import ctypes
 import errno
 import fnmatch
+import functools
 import os
 import queue
 import resource
@@ -146,6 +148,17 @@ class Recorder:
         """Also call ``logger`` on every flushed block, in the writer thread (e.g. the 3D robot)."""
         self._column_loggers.append(logger)
 
+    def log_at(self, entity: str, sim_time: float, make: Callable[[], object]) -> None:
+        """Log the archetype ``make()`` to ``entity`` at ``sim_time`` [s], built and sent by the writer
+        thread in turn with the row blocks (camera frames: their compression stays off the control loop)."""
+        if self.rec is not None:
+            self._queue.put(functools.partial(self._log_timed, entity, sim_time, make))
+
+    def _log_timed(self, entity: str, sim_time: float, make: Callable[[], object]) -> None:
+        if self.rec is not None:
+            self.rec.set_time("sim_time", duration=sim_time)
+            self.rec.log(entity, make())
+
     def log_static(self, entity: str, archetype: object) -> None:
         """Log timeless geometry (planned footprints, terrain outline) to the recording."""
         if self.rec is not None:
@@ -182,7 +195,10 @@ class Recorder:
     def _write_loop(self) -> None:
         while (item := self._queue.get()) is not None:
             try:
-                self._write(*item)
+                if callable(item):  # a timed log of :meth:`log_at`
+                    item()
+                else:
+                    self._write(*item)
             except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
                 self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
                                        file=str(self.out_dir)))

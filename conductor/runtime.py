@@ -144,6 +144,8 @@ def open_recording(assembly: Assembly, out_dir: Path) -> Recorder:
         attach_robot_view(recorder, a.platform, a.schema)
     for entity, archetype in a.ctx.static:
         recorder.log_static(entity, archetype)
+    if a.camera is not None:
+        a.camera.attach(recorder)
     if recorder.rec is not None and a.blueprint is not None:
         recorder.rec.send_blueprint(a.blueprint)
     return recorder
@@ -211,7 +213,7 @@ def execute(assembly: Assembly, *, out_dir: Path, stop: StopRequest | None = Non
                                period=a.period, lockstep=a.driver.context.lockstep, duration=a.ctx.duration,
                                max_duration=a.config.loop.max_duration, home_height=a.platform.home_base_height,
                                progress=progress, expected_duration=a.ctx.expected_duration(), stop=stop,
-                               on_tick=ending.streamer.publish if ending.streamer else None)
+                               on_tick=ending.streamer.publish if ending.streamer else None, camera=a.camera)
         ending.message = f"ran {ending.loop.sim_time:.2f} s ({ending.loop.reason})"
     except KeyboardInterrupt:  # Ctrl-C where no handler is installed, or a second stop signal
         ending.outcome, ending.signal = "interrupted", "SIGINT"
@@ -276,7 +278,8 @@ def summarize(assembly: Assembly, ending: Ending, *, out: RunDir) -> RunResult:
         summary["timing_warning"] = slow_loop_warning(loop)
     summary.update(loop=loop, safety=ending.safety.metrics(), driver_metrics=_guarded(a.driver.metrics),
                    algorithms={alg.name: _guarded(alg.metrics) for alg in a.ctx.algorithms},
-                   stream=ending.streamer.metrics() if ending.streamer else None)
+                   stream=ending.streamer.metrics() if ending.streamer else None,
+                   camera=_guarded(a.camera.metrics) if a.camera else None)
     if a.script is not None and hasattr(a.script, "summarize") and summary["rows_recorded"] and a.config.record.parquet:
         import pandas as pd
 
