@@ -11,7 +11,7 @@ RX-28's 300° travel. See ``docs/platforms.md``.
 
 The head camera is the thesis's 320×240 CMOS camera (appendix A); its field of
 view and tilt are *chosen* (the thesis gives neither): 60° across, looking 35°
-down so that the floor from ≈0.27 m to ≈2.2 m ahead fills the image.
+down so that the floor from 0.29 m to 2.1 m ahead of the pelvis fills the image.
 
 ``hardware["dynamixel"]`` is the servo table of ``mini_hubo_servos.py``.
 """

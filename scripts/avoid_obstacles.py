@@ -64,7 +64,7 @@ class Params:
     stabilize: bool = True
     balance: BalanceParams = field(default_factory=BalanceParams)
     avoid: AvoidParams = field(default_factory=AvoidParams)
-    goal_tolerance: float = field(default=0.1, metadata={"min": 0.001, "max": 100.0})
+    goal_tolerance: float = field(default=0.05, metadata={"min": 0.001, "max": 100.0})
     max_duration: float = field(default=240.0, metadata={"min": 1.0, "max": 86400.0})
 
 
@@ -132,7 +132,8 @@ def summarize(log, ctx):
     avoid = next(a for a in ctx.algorithms if isinstance(a, AvoidObstacles))
     platform, safety = ctx.platform, ctx.config.safety
     boxes = ctx.config.world.terrain.obstacles()
-    out = {"outcome": avoid.outcome, "walks": len(avoid.paths), "walked_s": float(log["time"].iloc[-1])}
+    out = {"outcome": avoid.outcome, "walks": len(avoid.paths), "walked_s": float(log["time"].iloc[-1]),
+           "boxes": [[round(v, 4) for v in (b.x, b.y, b.length, b.width, b.height)] for b in boxes]}
     tilt = np.degrees(np.arccos(np.clip(1 - 2 * (log["imu.pelvis.qx"] ** 2 + log["imu.pelvis.qy"] ** 2), -1, 1)))
     out["max_tilt_deg"] = float(tilt.max())
     out["zmp_inside_pct"] = float(100.0 * np.mean(WALK.zmp_margins(log, platform) >= 0.0))

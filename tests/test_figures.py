@@ -13,6 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "docs" / "figures" / "make.py"
 TINY_WALK = ["--set", "script.steps=1", "--set", "script.stand_before=1.2", "--set", "script.stand_after=0.4"]
+#: The figures of the walk run (``vision_field`` is made from an obstacle run: tests/test_obstacle_avoidance.py).
+WALK_FIGURES = ["walk_top", "walk_xy"]
 
 
 def make(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
@@ -31,12 +33,12 @@ def assert_not_blank(png: Path) -> None:
 def tiny_walk(tmp_path_factory) -> Path:
     """The script's own run of a one-step walk, with every figure made from it."""
     tmp = tmp_path_factory.mktemp("figures")
-    result = make("--out", str(tmp / "png"), "--runs", str(tmp / "runs"), *TINY_WALK)
+    result = make("--out", str(tmp / "png"), "--runs", str(tmp / "runs"), "--only", *WALK_FIGURES, *TINY_WALK)
     assert result.returncode == 0, result.stderr
     return tmp
 
 
-def test_every_figure_from_a_tiny_walk(tiny_walk):
+def test_the_walk_figures_from_a_tiny_walk(tiny_walk):
     pngs = sorted((tiny_walk / "png").glob("*.png"))
     assert [p.name for p in pngs] == ["walk_top.png", "walk_xy.png"]
     for png in pngs:

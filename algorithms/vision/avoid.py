@@ -170,7 +170,7 @@ class AvoidObstacles(Algorithm):
         self.plan_seconds_max = 0.0
         self._unyaw = np.array([1.0, 0.0, 0.0, 0.0])
         self._last_frame = -1
-        self._blobs = 0
+        self._blobs = self._cells = 0
         self._still_from = 0.0
         self._observe_seconds: list[float] = []
 
@@ -202,7 +202,7 @@ class AvoidObstacles(Algorithm):
         stance = self._stance(state)
         status = self.outcome or ("standing" if self.walk.done() else "walking")
         self.output("avoid").write(state, (STATES[status], float(np.hypot(*(self.goal - stance[:2]))),
-                                           len(self.paths), self._blobs, int(self.map.occupied().sum())))
+                                           len(self.paths), self._blobs, self._cells))
 
     def _imu(self, state: State) -> np.ndarray:
         quat = np.asarray(state.view("imu.pelvis.q[wxyz]"), dtype=float)
@@ -223,7 +223,7 @@ class AvoidObstacles(Algorithm):
         mask = obstacle_mask(image, self.params.colour)
         blobs = blobs_of(mask, self.params.colour)
         self.map.add_frame(self.sensor.camera, pose, blobs, mask)
-        self._blobs = len(blobs)
+        self._blobs, self._cells = len(blobs), int(self.map.occupied().sum())
         self._observe_seconds.append(time.perf_counter() - started)
 
     def _next_segment(self, state: State) -> None:

@@ -25,8 +25,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from conductor.platform import CameraIntrinsics
-from conductor_algorithms.vision.camera_model import CameraPose, ground_points, nadir_point, project
+from conductor_algorithms.vision.camera_model import CameraPose, ground_points, nadir_point, pixel_rays, project
 from conductor_algorithms.vision.detect import Blob
+
+#: Spacing of the image border samples that bound the floor in view [px].
+BORDER_STEP = 16.0
 
 
 @dataclass
@@ -133,9 +136,9 @@ class ObstacleMap:
                 continue
             away = ground[:, :2] - pose.position[:2]
             away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
-            for s in np.arange(0.0, p.depth + 1e-9, 0.5 * p.cell):
-                i, j, inside = self.cell_of(ground[:, :2] + s * away)
-                occupied[i[inside], j[inside]] = True
+            behind = np.arange(0.0, p.depth + 1e-9, 0.5 * p.cell)
+            i, j, inside = self.cell_of((ground[:, None, :2] + behind[None, :, None] * away[:, None, :]).reshape(-1, 2))
+            occupied[i[inside], j[inside]] = True
         update[occupied] = p.hit
         self.log_odds = np.clip(self.log_odds + update, p.low, p.high)
         self.frames += 1
@@ -145,8 +148,9 @@ class ObstacleMap:
         p = self.params
         reach = p.max_range
         cx, cy = pose.position[:2]
-        i0, j0, _ = self.cell_of(np.array([[cx - reach, cy - reach]]))
-        i1, j1, _ = self.cell_of(np.array([[cx + reach, cy + reach]]))
+        lo, hi = self._view_bounds(camera, pose)
+        i0, j0, _ = self.cell_of(lo[None])
+        i1, j1, _ = self.cell_of(hi[None])
         ii = np.arange(max(i0[0], 0), min(i1[0] + 1, self.shape[0]))
         jj = np.arange(max(j0[0], 0), min(j1[0] + 1, self.shape[1]))
         if len(ii) == 0 or len(jj) == 0:
@@ -162,6 +166,24 @@ class ObstacleMap:
         gi, gj = gi[seen], gj[seen]
         floor = ~mask[v[seen].astype(int), u[seen].astype(int)]
         update[gi[floor], gj[floor]] += p.miss
+
+    def _view_bounds(self, camera: CameraIntrinsics, pose: CameraPose) -> tuple[np.ndarray, np.ndarray]:
+        """Corners (x, y) of a box around the floor the image sees within ``max_range`` of the camera [m].
+
+        The image border is sampled every :data:`BORDER_STEP` pixels and back-projected; a ray
+        that misses the floor or lands beyond range is cut at ``max_range`` along its heading.
+        """
+        w, h = camera.width, camera.height
+        us, vs = np.arange(0.0, w + 1e-9, BORDER_STEP), np.arange(0.0, h + 1e-9, BORDER_STEP)
+        border = np.vstack([np.column_stack([us, np.zeros_like(us)]), np.column_stack([us, np.full_like(us, h)]),
+                            np.column_stack([np.zeros_like(vs), vs]), np.column_stack([np.full_like(vs, w), vs])])
+        floor = ground_points(camera, pose, border)[:, :2]
+        rays = pixel_rays(camera, pose, border)[:, :2]
+        heading = rays / np.maximum(np.linalg.norm(rays, axis=1, keepdims=True), 1e-9)
+        offset = floor - pose.position[:2]
+        far = ~np.all(np.isfinite(floor), axis=1) | (np.hypot(offset[:, 0], offset[:, 1]) > self.params.max_range)
+        floor[far] = pose.position[:2] + self.params.max_range * heading[far]
+        return floor.min(axis=0), floor.max(axis=0)
 
     def occupied(self) -> np.ndarray:
         """Boolean grid of the cells believed occupied."""

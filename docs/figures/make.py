@@ -26,18 +26,24 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # headless: never opens a window
+import cv2
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as ds
 from matplotlib.figure import Figure
+from rerun.chunk import RrdReader
 from scipy.spatial import ConvexHull
 
 from conductor.config import load_config
 from conductor.dashboard import sole_outline
-from conductor.palette import LEFT_FOOT, MEASURED, PLANNED, PLANNED_RIGHT, RIGHT_FOOT, SUPPORT, ZMP_POINT
+from conductor.model import RobotModel
+from conductor.palette import LEFT_FOOT, MEASURED, PLANNED, PLANNED_RIGHT, RIGHT_FOOT, SUPPORT, TRUTH, ZMP_POINT
 from conductor.platform import Platform
 from conductor.runtime import load_platform, run
+from conductor_algorithms.vision.camera_model import camera_pose
+from conductor_algorithms.vision.detect import ColourRule, detect
+from conductor_algorithms.vision.obstacle_map import MapParams, floor_contacts
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Sole sides: plan variable prefix, ``plan.support`` value when that foot alone supports, color.
@@ -62,6 +68,8 @@ class RunSpec:
 #: The runs figures can ask for, by name.
 RUNS: dict[str, RunSpec] = {
     "walk": RunSpec("configs/mini_hubo_mujoco.yaml", "scripts/walk.py", ("record.rerun=false",)),
+    "field": RunSpec("configs/mini_hubo_mujoco.yaml", "scripts/avoid_obstacles.py",
+                     ("world.terrain.kind=field", "world.terrain.field.seed=0", "record.robot=false")),
 }
 
 
@@ -73,11 +81,13 @@ class Run:
         log: every recorded tick (``pandas.read_parquet(DIR / "log")``).
         summary: ``summary.json``.
         platform: the platform named in the log's schema metadata.
+        directory: the run's output directory (``run.rrd`` is there when recorded).
     """
 
     log: pd.DataFrame
     summary: dict
     platform: Platform
+    directory: Path
 
 
 FigureFn = Callable[[Run], Figure]
@@ -97,7 +107,7 @@ def read_run(directory: Path) -> Run:
     """A finished run's log, summary and platform (from the log's ``platform`` metadata)."""
     log_dir = directory / "log"
     platform = load_platform(ds.dataset(log_dir).schema.metadata[b"platform"].decode())
-    return Run(pd.read_parquet(log_dir), json.loads((directory / "summary.json").read_text()), platform)
+    return Run(pd.read_parquet(log_dir), json.loads((directory / "summary.json").read_text()), platform, directory)
 
 
 def make_run(spec: RunSpec, out: Path, overrides: list[str]) -> Run:
@@ -195,6 +205,66 @@ def walk_xy(r: Run) -> Figure:
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", fontsize=8, ncols=5)
     axes[0].set_title(f"{r.platform.name}: ZMP and CoM against the plan. {_acceptance(r.summary)}", fontsize=10)
     axes[1].set_xlabel("run time [s]")
+    return fig
+
+
+# -- obstacle avoidance: what the camera saw, and the walk around it ---------------------------------
+
+
+def first_frame(directory: Path) -> tuple[float, np.ndarray]:
+    """Run time [s] and RGB image of the first ``camera/head`` frame of ``run.rrd``."""
+    for chunk in RrdReader(directory / "run.rrd").stream().to_chunks():
+        if chunk.entity_path == "/camera/head" and not chunk.is_static:
+            row = chunk.to_record_batch().to_pandas().sort_values("sim_time").iloc[0]
+            image = cv2.imdecode(np.asarray(row["EncodedImage:blob"][0], dtype=np.uint8), cv2.IMREAD_COLOR)
+            return row["sim_time"].total_seconds(), image[:, :, ::-1]
+    raise SystemExit(f"{directory / 'run.rrd'}: no camera/head frame (run with record.rerun and camera.record)")
+
+
+@figure("vision_field", "field")
+def vision_field(r: Run) -> Figure:
+    """The first head-camera frame with its detections, and the top view of the field walked."""
+    s, avoid = r.summary["script"], r.summary["algorithms"]["avoid_obstacles"]
+    stamp, image = first_frame(r.directory)
+    row = r.log.iloc[int(np.argmin(np.abs(r.log["time"].to_numpy() - stamp)))]
+    sensor = r.platform.sensors_of("camera")[0]
+    pose = camera_pose(RobotModel(r.platform), sensor, row[[f"joint.{j}.pos" for j in r.platform.joint_names]],
+                       row[[f"est.base.{a}" for a in "xyz"]], row[[f"imu.pelvis.q{a}" for a in "wxyz"]])
+    fig, (cam, top) = plt.subplots(1, 2, figsize=(13, 5.2), layout="constrained", width_ratios=[1, 1.25])
+    cam.imshow(image)
+    for blob in detect(image, ColourRule()):
+        cam.plot(*np.vstack([blob.contour, blob.contour[:1]]).T, color="yellow", lw=1.0)
+        kept = floor_contacts(sensor.camera, pose, blob.foot, MapParams().vertical_deg)
+        dropped = np.array([p for p in blob.foot if not (kept == p).all(axis=1).any()]).reshape(-1, 2)
+        cam.plot(*kept.T, ".", color="lime", ms=3)
+        cam.plot(*dropped.T, "x", color="magenta", ms=3)
+    cam.set_title(f"head camera at t = {stamp:.1f} s: blobs (yellow), floor contacts (green),\n"
+                  "foot line on vertical edges, dropped (magenta)", fontsize=9)
+    cam.axis("off")
+    for x, y, length, width, _ in s["boxes"]:
+        top.add_patch(plt.Rectangle((x - length / 2, y - width / 2), length, width, color="tab:red", alpha=0.45))
+    cells = np.asarray(avoid["map_cells"]).reshape(-1, 2)
+    top.plot(*cells.T, "s", color="0.25", ms=1.5, label="obstacle map (final)")
+    for k, path in enumerate(avoid["paths"]):
+        top.plot(*np.asarray(path).T, color=_color(PLANNED), lw=0.7, alpha=0.5,
+                 label="paths planned" if k == 0 else None)
+    foot, support = r.platform.foot("left"), r.log["plan.support"].to_numpy()
+    for prefix, alone, color in SIDES:  # the footholds: a foot's planned pose while it bears weight
+        planted = (support == 0) | (support == alone)
+        poses = r.log.loc[planted, [f"{prefix}.{a}" for a in ("x", "y", "yaw")]].to_numpy()
+        for x, y, yaw in np.unique(np.round(poses, 4), axis=0):
+            corners = sole_outline(x, y, yaw, foot.length, foot.width)
+            top.fill(*corners.T, facecolor="none", edgecolor=_color(color), lw=0.6)
+    top.plot(r.log["truth.base.x"], r.log["truth.base.y"], color=_color(TRUTH), lw=1.0, label="pelvis (truth)")
+    top.plot(*avoid["goal"], "*", color="k", ms=12, label="goal")
+    top.set_aspect("equal")
+    top.grid(alpha=0.3)
+    top.legend(fontsize=8, loc="lower right")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_title(f"{r.platform.name}, {r.summary['driver']}: {s['outcome']} in {s['walks']} segments, "
+                  f"{s['walked_s']:.0f} s; goal error {100 * s['goal_error_m']:.1f} cm,\nclosest sole to a box "
+                  f"{100 * s['min_clearance_m']:.1f} cm; footholds planned: left blue, right purple", fontsize=9)
     return fig
 
 
