@@ -7,7 +7,7 @@ Algorithms, in tick order: the state estimator, the arms held at home, the obsta
 avoider (``conductor_algorithms.vision.avoid``: camera → obstacle map → path → walking
 segments) and the stabilizer. On ``world.terrain.kind: field`` the goal is the field's
 unless ``script.avoid.goal`` is given. The gait is the walking script's, sized from the
-platform (``scripts/walk.py``), with the CoM height fitted once for the whole run; every
+platform (``conductor_algorithms.walk_setup``), with the CoM height fitted once for the whole run; every
 segment's plan is checked against the joint limits. ``summarize`` judges the run on
 simulator truth: the goal reached within ``goal_tolerance`` and no sole touching a box
 (``conductor_algorithms.vision.clearance``); ``docs/vision.md``.
@@ -16,7 +16,6 @@ simulator truth: the goal reached within ``goal_tolerance`` and no sole touching
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -26,13 +25,13 @@ import rerun.blueprint as rrb
 from conductor.dashboard import recorded_names, robot_view, setup_top_view, style_series, top_view, zmp_com_views
 from conductor.errors import ConfigError
 from conductor.palette import ZMP_POINT
-from conductor.script import load_script
+from conductor_algorithms import walk_setup
 from conductor_algorithms.balance import Balance, BalanceParams
 from conductor_algorithms.vision.avoid import AvoidObstacles, AvoidParams
 from conductor_algorithms.vision.clearance import clearance, true_soles
+from conductor_algorithms.walk_metrics import FALL_NEAR, zmp_margins
 from conductor_algorithms.walk_params import WalkingRobot
 
-WALK = load_script(Path(__file__).with_name("walk.py"))
 #: Steps of the walk the CoM height is fitted with (path following turns up to max_turn per step).
 FIT_STEPS = 4
 
@@ -79,20 +78,20 @@ def build(ctx):
                               f"(only world.terrain.kind: field has one)")
         params.avoid.goal = list(terrain.field.goal)
     try:
-        sized = WALK.Params(planner=params.planner, steps=FIT_STEPS, stride=params.stride, ssp=params.ssp,
-                            dsp=params.dsp, foot_lift=params.foot_lift, com_height=params.com_height,
-                            turn=params.avoid.max_turn)
-        gait = WALK.walk_params(sized, ctx.platform)
-        gait.stride = params.stride or WALK.platform_defaults(ctx.platform)["stride"]
-        offset = tuple(WALK.com_offset(ctx.platform))
+        sized = walk_setup.WalkSettings(planner=params.planner, steps=FIT_STEPS, stride=params.stride,
+                                        ssp=params.ssp, dsp=params.dsp, foot_lift=params.foot_lift,
+                                        com_height=params.com_height, turn=params.avoid.max_turn)
+        gait = walk_setup.walk_params(sized, ctx.platform)
+        gait.stride = params.stride or walk_setup.platform_defaults(ctx.platform)["stride"]
+        offset = tuple(walk_setup.com_offset(ctx.platform))
         if params.com_height is None:
             robot = WalkingRobot.from_platform(ctx.platform, offset, rate)
-            gait = WALK.fit_com_height(gait, robot, ctx.platform, None)
+            gait = walk_setup.fit_com_height(gait, robot, ctx.platform, None)
         ctx.add("estimator")
         ctx.add("posture", pose="home")
         avoid = ctx.add(AvoidObstacles(ctx.platform, gait, params.avoid, offset, rate,
                                        ready_after=ctx.config.safety.ramp_time,
-                                       check_plan=lambda plan: WALK.check_limits(plan, ctx.platform)))
+                                       check_plan=lambda plan: walk_setup.check_limits(plan, ctx.platform)))
         if params.stabilize:
             ctx.add(Balance(ctx.platform, avoid.walk.plan.com_height, offset, params=params.balance, rate=rate))
     except (ConfigError, ValueError) as exc:
@@ -136,10 +135,10 @@ def summarize(log, ctx):
            "boxes": [[round(v, 4) for v in (b.x, b.y, b.length, b.width, b.height)] for b in boxes]}
     tilt = np.degrees(np.arccos(np.clip(1 - 2 * (log["imu.pelvis.qx"] ** 2 + log["imu.pelvis.qy"] ** 2), -1, 1)))
     out["max_tilt_deg"] = float(tilt.max())
-    out["zmp_inside_pct"] = float(100.0 * np.mean(WALK.zmp_margins(log, platform) >= 0.0))
+    out["zmp_inside_pct"] = float(100.0 * np.mean(zmp_margins(log, platform) >= 0.0))
     fell = bool(tilt.max() > safety.max_tilt_deg)
     if avoid.outcome is None:  # stopped early: the tick that tripped the fall detector is not recorded
-        fell |= bool(tilt.iloc[-1] > WALK.FALL_NEAR * safety.max_tilt_deg)
+        fell |= bool(tilt.iloc[-1] > FALL_NEAR * safety.max_tilt_deg)
     goal = np.asarray(avoid.goal)
     estimated = np.array([(log["est.lfoot.x"].iloc[-1] + log["est.rfoot.x"].iloc[-1]) / 2,
                           (log["est.lfoot.y"].iloc[-1] + log["est.rfoot.y"].iloc[-1]) / 2])
