@@ -10,6 +10,7 @@ import numpy as np
 from conductor.platform import Foot, Platform, Sensor, SensorKind
 from conductor.world import World
 from conductor_drivers.sim.gains import JointGains, PdController, check_stable, default_gains
+from conductor_drivers.sim.spawn import highest_ground_under_soles
 
 #: Accepted physics rates [Hz]; the default gains are stable down to the minimum.
 MIN_PHYSICS_RATE = 200.0
@@ -51,10 +52,14 @@ class SimWorld(abc.ABC):
         The sole centers stand on the ground under the origin in the home pose:
         the pelvis is ``home_base_height`` above that point along the ground
         normal, so on a slope the robot starts perpendicular to the incline.
+        Off a slope the soles rest on the highest terrain under either of them
+        (:func:`~conductor_drivers.sim.spawn.highest_ground_under_soles`: a plate under one foot).
         """
         terrain = self.world.terrain
         ground = terrain.height_at(0.0, 0.0)
         on_slope = terrain.kind == "slope" and ground > 0.0
+        if not on_slope:
+            ground = highest_ground_under_soles(terrain, self.platform)
         pitch = -math.radians(terrain.slope_deg) if on_slope else 0.0
         height = self.platform.home_base_height
         position = np.array([height * math.sin(pitch), 0.0, ground + height * math.cos(pitch)])
