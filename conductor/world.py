@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from conductor.props import HeldPeg
+
 
 @dataclass
 class Box:
@@ -115,7 +117,9 @@ class World:
     Attributes:
         terrain: ground shape.
         gravity: gravitational acceleration, positive down [m/s²].
+        peg: a peg held in a hand (:mod:`conductor.props`), or none.
     """
 
     terrain: Terrain = field(default_factory=Terrain)
     gravity: float = field(default=9.81, metadata={"min": 0.0, "max": 30.0})
+    peg: HeldPeg | None = None

@@ -11,7 +11,8 @@ Model edits made with :class:`mujoco.MjSpec` before compiling:
   framequat/gyro/accelerometer at IMU sites, a camera at camera links;
 - the ground plane and the boxes of :func:`~conductor_drivers.sim.terrain.terrain_solids`
   (geom group 2, with contact priority so the terrain's friction and contact
-  dimension apply).
+  dimension apply);
+- the held peg of ``world.peg`` (:mod:`~conductor_drivers.sim.props`).
 
 Fixed URDF links stay bodies (``fusestatic`` off), so an F/T site measures the
 wrench transmitted by the joint just above its link (for a foot: the weld of
@@ -34,6 +35,7 @@ from conductor.rotations import rpy_from_quat
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.props import add_peg, peg_tip
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
 
@@ -103,6 +105,8 @@ class MujocoWorld(SimWorld):
         for foot in self.feet:
             self._body(spec, foot.link).add_site(name=f"sole_{foot.name}")
         self._add_terrain(spec, terrain.friction)
+        if self.world.peg is not None:
+            add_peg(spec, self.world.peg)
         return spec
 
     def _body(self, spec: mujoco.MjSpec, link: str):
@@ -235,6 +239,10 @@ class MujocoWorld(SimWorld):
             foot_positions=d.site_xpos[self._soles].copy(),
             foot_rotations=d.site_xmat[self._soles].reshape(2, 3, 3).copy(),
         )
+
+    def peg_tip(self) -> np.ndarray:
+        """The held peg's tip in the world [m] (``world.peg`` must be set)."""
+        return peg_tip(self.model, self.data)
 
     def ground_height(self, x: float, y: float) -> float:
         """Terrain height [m] under (x, y) from a downward ray that sees terrain geoms only."""

@@ -53,6 +53,7 @@ from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import SERVO_FREQUENCY, JointGains
+from conductor_drivers.sim.props import reject_peg
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
 
@@ -95,6 +96,7 @@ class PybulletWorld(SimWorld):
         solver_iterations: int = 50,
     ):
         super().__init__(platform, world, physics_rate, gains)
+        reject_peg(self.world, "pybullet")
         self.solver_iterations = solver_iterations
         self.client = p.connect(p.DIRECT)
         try:

@@ -21,6 +21,7 @@ from conductor.state import State, Variable
 from conductor.world import World
 from conductor_drivers.sim.base_world import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, SimWorld
 from conductor_drivers.sim.gains import JointGains, default_gains
+from conductor_drivers.sim.props import peg_variables
 
 #: Ground-truth variables every simulator driver fills, and their units.
 TRUTH_VARIABLES = (
@@ -79,12 +80,12 @@ class SimDriver(Driver):
         self._latched = False  # set by safe_state(), cleared by activate()
 
     def extra_variables(self) -> list[Variable]:
-        """The ``truth.*`` variables (units: m, rad, N)."""
-        return list(TRUTH_VARIABLES)
+        """The ``truth.*`` variables (units: m, rad, N), with the peg's when the world holds one."""
+        return list(TRUTH_VARIABLES) + peg_variables(self.context.world)
 
     def provides(self) -> list[str]:
         """Joint, F/T, IMU patterns and the ``truth.*`` variables."""
-        return super().provides() + [v.name for v in TRUTH_VARIABLES]
+        return super().provides() + [v.name for v in self.extra_variables()]
 
     def configure(self) -> None:
         """Build the simulated robot standing in the configured terrain; nothing moves."""
@@ -123,6 +124,8 @@ class SimDriver(Driver):
         )
         for variable, value in zip(TRUTH_VARIABLES, values):
             state[variable.name] = value
+        if self.context.world is not None and self.context.world.peg is not None:
+            state.assign("truth.peg.tip.[xyz]", world.peg_tip())
 
     def write(self, state: State) -> None:
         """Send ``joint.*.cmd`` as PD targets and advance the world by one control period.
