@@ -12,6 +12,7 @@ reported, never with a limit crossed.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -136,9 +137,32 @@ class ArmIk:
         return (np.vstack([rows[0], w * turn_rows]), np.concatenate([error[0], w * turn]),
                 float(np.linalg.norm(error[0])), float(np.linalg.norm(turn)))
 
+    def solve_seeded(self, q: np.ndarray, target: np.ndarray, seeds: Sequence[Mapping[str, float]],
+                     axis: np.ndarray | None = None, rotation: np.ndarray | None = None,
+                     base_position=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0)) -> ArmSolution:
+        """:meth:`solve` from ``q`` and from ``q`` with each seed's joints set (e.g. ``{"RWY": pi}``); the best.
+
+        A local solver started at the home pose can stall against a joint limit
+        when the solution lies across the joint's range (Hubo2+'s wrist pitch
+        bends up to 0.35 rad one way: a hand pointing down past a forward
+        forearm needs the wrist yaw turned half a turn first).
+        """
+        best = None
+        for seed in [{}, *seeds]:
+            start = np.array(q, dtype=float)
+            for name, value in seed.items():
+                if name not in self.joints:
+                    raise ValueError(f"arm IK: seed joint {name!r} is not in the arm {self.joints}")
+                start[self.index[self.joints.index(name)]] = value
+            sol = self.solve(start, target, axis, rotation, base_position, base_quat)
+            score = sol.position_error + self.params.axis_weight * sol.axis_error
+            if best is None or score < best[0]:
+                best = (score, sol)
+        return best[1]
+
     def solve(self, q: np.ndarray, target: np.ndarray, axis: np.ndarray | None = None,
               rotation: np.ndarray | None = None, base_position=(0.0, 0.0, 0.0),
-              base_quat=(1.0, 0.0, 0.0, 0.0)) -> ArmSolution:
+              base_quat=(1.0, 0.0, 0.0, 0.0), iterations: int | None = None) -> ArmSolution:
         """Move the tool point to ``target`` [m] (world) and orient the hand.
 
         Orientation, optional: ``rotation`` (3, 3) fixes the whole hand frame (an
@@ -146,16 +170,19 @@ class ArmIk:
         (:data:`HAND_AXIS`) along that world direction, its spin left free. Starts
         from ``q`` (platform order; the arm's entries clipped into their limits)
         and returns the whole vector with the arm's entries solved.
+        ``iterations`` caps the steps of this call (a loop re-solving every tick
+        from the last solution needs few).
         """
         p = self.params
+        cap = p.iterations if iterations is None else iterations
         q = np.array(q, dtype=float)
         q[self.index] = np.clip(q[self.index], self.lower, self.upper)
         target = np.asarray(target, dtype=float)
         axis = None if axis is None else np.asarray(axis, dtype=float)
         rotation = None if rotation is None else np.asarray(rotation, dtype=float)
-        for it in range(p.iterations + 1):
+        for it in range(cap + 1):
             rows, error, pos_err, turn_err = self._task(q, target, axis, rotation, base_position, base_quat)
-            if max(pos_err, p.axis_weight * turn_err) <= p.tolerance or it == p.iterations:
+            if max(pos_err, p.axis_weight * turn_err) <= p.tolerance or it == cap:
                 break
             arm = q[self.index]
             step = bounded_step(rows, error, np.maximum(self.lower - arm, -p.max_step),

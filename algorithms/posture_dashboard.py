@@ -120,3 +120,24 @@ def push_blueprint(platform: Platform, names: Sequence[str]) -> rrb.Blueprint:
     """Tabs: Pushing (force, ZMP against Eq. 6.6), Posture targets, Timing."""
     return _tabs(f"{platform.name} pushing", ("Pushing", push_views(names)),
                  ("Posture targets", push_target_views(names)), ("Timing", _views(loop_timing(names))))
+
+
+def peg_views(names: Sequence[str]) -> list:
+    """The peg-in-hole views of :func:`peg_blueprint`."""
+    return _views(
+        series_view("Motion-capture error, hole target - peg tip [m]", ["peg.err.x", "peg.err.y", "peg.err.z"],
+                    names),
+        series_view("Peg tip: target (estimator frame) and truth (sim) z [m]", ["peg.target.z", "truth.peg.tip.z",
+                                                                               "mocap.peg.z"], names),
+        series_view("Peg tip x [m]", ["peg.target.x", "truth.peg.tip.x", "mocap.peg.x"], names),
+        series_view("Stance feed-forward of the whole-body plan [m]", ["peg.cmd.dx", "peg.cmd.dy", "peg.cmd.dz"],
+                    names),
+        series_view("Phase", ["peg.phase", "crpc.phase"], names),
+    )
+
+
+def peg_blueprint(platform: Platform, names: Sequence[str]) -> rrb.Blueprint:
+    """Tabs: Peg in hole, Robust posture (CRPC holding the stance), Posture targets, Timing."""
+    return _tabs(f"{platform.name} peg in hole", ("Peg in hole", peg_views(names)),
+                 ("Robust posture", crpc_views(names)), ("Posture targets", target_views(names)),
+                 ("Timing", _views(loop_timing(names))))

@@ -72,7 +72,12 @@ def terrain_overrides(terrain: Terrain) -> list[str]:
     if terrain.kind == "slope":
         out += [f"world.terrain.slope_deg={terrain.slope_deg}", f"world.terrain.slope_start_x={terrain.slope_start_x}"]
     if terrain.boxes:
-        boxes = ", ".join(f"{{x: {b.x:.4f}, y: {b.y:.4f}, length: {b.length:.4f}, width: {b.width:.4f}, "
-                          f"height: {b.height:.4f}}}" for b in terrain.boxes)
-        out.append(f"world.terrain.boxes=[{boxes}]")
+        out.append(boxes_override(terrain.boxes))
     return out
+
+
+def boxes_override(boxes: list[Box]) -> str:
+    """The ``--set world.terrain.boxes=[...]`` override of ``boxes`` (exact floats)."""
+    fields = ("x", "y", "length", "width", "height")
+    items = ", ".join("{" + ", ".join(f"{k}: {float(getattr(b, k))!r}" for k in fields) + "}" for b in boxes)
+    return f"world.terrain.boxes=[{items}]"

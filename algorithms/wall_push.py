@@ -60,6 +60,8 @@ from conductor_algorithms.stance_ik import COMPONENTS, StanceIk
 POSTURE, APPROACH, PUSH, HOLD, DONE = 0, 1, 2, 3, 4
 #: (hand, wrist F/T) of the two arms.
 HANDS = (("left", "lwrist"), ("right", "rwrist"))
+#: Arm IK steps per tick: the targets move little from one tick to the next.
+TICK_ITERATIONS = 3
 #: The hands point at the wall: their long axis along +x (the spin about it is left free).
 PUSH_AXIS = np.array([1.0, 0.0, 0.0])
 
@@ -247,7 +249,7 @@ class WallPush(Algorithm):
         return np.array([self.face - self.params.standoff + offset, sign * self.hand_y, self.height])
 
     def _solve_arms(self, q: np.ndarray, offsets: np.ndarray, hand_offsets: dict[str, float],
-                    strict: bool = False) -> np.ndarray:
+                    strict: bool = False, iterations: int | None = None) -> np.ndarray:
         """Both arms' joints putting the fingertips at their targets for the stance ``offsets``.
 
         Raises:
@@ -256,7 +258,7 @@ class WallPush(Algorithm):
         pelvis, quat = self._pelvis(offsets)
         for side, ik in self.arms.items():
             sol = ik.solve(q, self._target(side, hand_offsets[side]), axis=PUSH_AXIS, base_position=pelvis,
-                           base_quat=quat)
+                           base_quat=quat, iterations=iterations)
             if strict and sol.position_error > 2e-3:
                 raise ConfigError(f"script: the {side} hand cannot reach the wall at x = {self.face:.3f} m, "
                                   f"height {self.height:.3f} m (off by {sol.position_error * 1e3:.1f} mm, joints at "
@@ -343,7 +345,7 @@ class WallPush(Algorithm):
             if p.com_hold > 0.0 and math.isfinite(state["com.x"]):
                 self.shift += self.dt * p.com_hold * (self._com_ref - state["com.x"])
             offsets[COMPONENTS.index("dx")] += self.shift
-            q = self._solve_arms(self._q, offsets, self.offset)
+            q = self._solve_arms(self._q, offsets, self.offset, iterations=TICK_ITERATIONS)
         self._q = q
         for ik in self.arms.values():
             for j, k in zip(ik.joints, ik.index):
