@@ -137,28 +137,33 @@ class ArmIk:
         return (np.vstack([rows[0], w * turn_rows]), np.concatenate([error[0], w * turn]),
                 float(np.linalg.norm(error[0])), float(np.linalg.norm(turn)))
 
-    def solve_seeded(self, q: np.ndarray, target: np.ndarray, seeds: Sequence[Mapping[str, float]],
-                     axis: np.ndarray | None = None, rotation: np.ndarray | None = None,
-                     base_position=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0)) -> ArmSolution:
-        """:meth:`solve` from ``q`` and from ``q`` with each seed's joints set (e.g. ``{"RWY": pi}``); the best.
+    def candidates(self, q: np.ndarray, target: np.ndarray, seeds: Sequence[Mapping[str, float]],
+                   axis: np.ndarray | None = None, rotation: np.ndarray | None = None,
+                   base_position=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0)) -> list[ArmSolution]:
+        """:meth:`solve` from ``q`` and from ``q`` with each seed's joints set (e.g. ``{"RWY": pi}``).
 
         A local solver started at the home pose can stall against a joint limit
         when the solution lies across the joint's range (Hubo2+'s wrist pitch
         bends up to 0.35 rad one way: a hand pointing down past a forward
-        forearm needs the wrist yaw turned half a turn first).
+        forearm needs the wrist yaw turned half a turn first); and one target
+        has several arm configurations, which a caller may choose among.
         """
-        best = None
+        out = []
         for seed in [{}, *seeds]:
             start = np.array(q, dtype=float)
             for name, value in seed.items():
                 if name not in self.joints:
                     raise ValueError(f"arm IK: seed joint {name!r} is not in the arm {self.joints}")
                 start[self.index[self.joints.index(name)]] = value
-            sol = self.solve(start, target, axis, rotation, base_position, base_quat)
-            score = sol.position_error + self.params.axis_weight * sol.axis_error
-            if best is None or score < best[0]:
-                best = (score, sol)
-        return best[1]
+            out.append(self.solve(start, target, axis, rotation, base_position, base_quat))
+        return out
+
+    def solve_seeded(self, q: np.ndarray, target: np.ndarray, seeds: Sequence[Mapping[str, float]],
+                     axis: np.ndarray | None = None, rotation: np.ndarray | None = None,
+                     base_position=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0)) -> ArmSolution:
+        """The best of :meth:`candidates` (least position error plus weighted orientation error)."""
+        found = self.candidates(q, target, seeds, axis, rotation, base_position, base_quat)
+        return min(found, key=lambda sol: sol.position_error + self.params.axis_weight * sol.axis_error)
 
     def solve(self, q: np.ndarray, target: np.ndarray, axis: np.ndarray | None = None,
               rotation: np.ndarray | None = None, base_position=(0.0, 0.0, 0.0),

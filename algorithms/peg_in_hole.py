@@ -1,7 +1,7 @@
 """Peg-in-hole while standing (thesis §6.7, Fig. 6.21–6.23): reach, align on motion capture, insert.
 
 The robot holds a peg (``world.peg``) and stands before a square hole in a
-block (:class:`Hole`, terrain boxes). The controller knows the peg's nominal
+block (:class:`~conductor_algorithms.hole.Hole`, terrain boxes). The controller knows the peg's nominal
 length and grip, not the exact grasp; the motion-capture stand-in
 (:mod:`~conductor_algorithms.pose_feed`) gives it the peg tip and the hole, with
 noise and latency. Phases (``peg.phase``):
@@ -12,9 +12,12 @@ noise and latency. Phases (``peg.phase``):
    configuration with the peg in the hole, the feet where they stand and
    the CoM over the support center; its pelvis offset goes to the stance as
    ``peg.cmd.dx/dy/dz`` (feed-forward, CRPC's ZMP loop removes the rest). The arm
-   moves in joint space to a lift pose, the tip ``clearance`` above the
-   approach point and as far short of the block's near wall (a seeded arm IK:
-   Hubo2+'s wrist turns half a turn to point the hand down).
+   moves in joint space to a lift pose, the tip raised where it is (and
+   short of the block's near wall) to ``clearance`` above the approach point
+   (a seeded arm IK, :func:`arm_seeds`: Hubo2+'s wrist turns half a turn to
+   point the hand down). Of the arm configurations that reach the lift pose,
+   the one whose straight joint path keeps the peg farthest from the block is
+   taken (the thesis planned its path with CBiRRT).
 2. *over*: the tip's target runs in a straight line to ``approach`` above the
    hole (arm IK every tick, relative to the measured pelvis).
 3. *align*: the target moves by ``align_gain · e`` per second, ``e`` the hole's
@@ -45,8 +48,9 @@ from conductor.rotations import quat_multiply, quat_to_matrix, yaw_of
 from conductor.state import State, Variable
 from conductor.world import Box
 from conductor_algorithms.arm_ik import ArmIk
+from conductor_algorithms.hole import Hole
+from conductor_algorithms.ik import UnreachableError
 from conductor_algorithms.ranges import check_ranges
-from conductor_algorithms.surfaces import boxes_override
 from conductor_algorithms.wall_push import minimum_jerk
 from conductor_algorithms.whole_body_ik import HandTask, WholeBodyIk
 
@@ -55,62 +59,12 @@ WAIT, LIFT, OVER, ALIGN, INSERT, DONE, FAILED = range(7)
 GOAL_MARGIN = 0.01
 #: Arm IK steps per tick: the target moves little from one tick to the next.
 TICK_ITERATIONS = 3
+#: Samples along the lift's joint path, and points along the hand's axis (shares of the way to the tip),
+#: whose distance from the block chooses the lift's arm configuration.
+PATH_SAMPLES = 40
+PEG_POINTS = (1.0, 0.8, 0.6)
 #: The peg points down.
 DOWN = np.array([0.0, 0.0, -1.0])
-
-
-@dataclass
-class Hole:
-    """A square hole in a block standing on the ground.
-
-    Attributes:
-        x: hole center x [m].
-        y: hole center y [m].
-        rim: height of the block's top [m].
-        half_width: half the side of the square opening [m].
-        depth: depth of the hole below the rim [m].
-        wall: thickness of the block's walls [m].
-    """
-
-    x: float = field(default=0.23, metadata={"min": -10.0, "max": 10.0})
-    y: float = field(default=-0.2, metadata={"min": -10.0, "max": 10.0})
-    rim: float = field(default=0.62, metadata={"min": 0.05, "max": 2.0})
-    half_width: float = field(default=0.02, metadata={"min": 0.002, "max": 0.5})
-    depth: float = field(default=0.08, metadata={"min": 0.005, "max": 1.0})
-    wall: float = field(default=0.04, metadata={"min": 0.005, "max": 1.0})
-
-    def __post_init__(self) -> None:
-        check_ranges(self)
-        if self.depth >= self.rim:
-            raise ValueError(f"depth {self.depth} must be below the rim height {self.rim}")
-
-    def boxes(self) -> list[Box]:
-        """The block as terrain boxes: four walls around the opening and the bottom inside it."""
-        w, t, h = self.half_width, self.wall, self.rim
-        side = 2.0 * (w + t)
-        return [
-            Box(x=self.x + w + t / 2, y=self.y, length=t, width=side, height=h),
-            Box(x=self.x - w - t / 2, y=self.y, length=t, width=side, height=h),
-            Box(x=self.x, y=self.y + w + t / 2, length=2.0 * w, width=t, height=h),
-            Box(x=self.x, y=self.y - w - t / 2, length=2.0 * w, width=t, height=h),
-            Box(x=self.x, y=self.y, length=2.0 * w, width=2.0 * w, height=h - self.depth),
-        ]
-
-    def missing_from(self, boxes: list[Box], tolerance: float = 1e-6) -> list[Box]:
-        """The block's boxes that ``boxes`` (a terrain's) does not hold, to ``tolerance`` [m]."""
-        def same(a: Box, b: Box) -> bool:
-            return all(abs(getattr(a, f) - getattr(b, f)) <= tolerance for f in ("x", "y", "length", "width", "height"))
-
-        return [b for b in self.boxes() if not any(same(b, o) for o in boxes)]
-
-    def opening(self) -> np.ndarray:
-        """The center of the opening at the rim [m]."""
-        return np.array([self.x, self.y, self.rim])
-
-    def inserted(self, tip: np.ndarray, depth: float) -> bool:
-        """Whether ``tip`` is at least ``depth`` below the rim and inside the opening."""
-        inside = abs(tip[0] - self.x) < self.half_width and abs(tip[1] - self.y) < self.half_width
-        return bool(inside and tip[2] <= self.rim - depth)
 
 
 @dataclass
@@ -149,6 +103,18 @@ class PegTaskParams:
         check_ranges(self)
 
 
+def arm_seeds(platform: Platform, hand: str) -> list[dict[str, float]]:
+    """Start poses for the seeded arm IK of a hand pointing down: the wrist yaw half a turn either way
+    (Hubo2+'s wrist pitch bends up to 0.35 rad one way), with the arm straight, the elbow bent, and the
+    shoulder pitched back with the elbow folded."""
+    side = hand[0].upper()
+    if f"{side}WY" not in platform.joint_names:
+        return []
+    bent = {f"{side}SP": -0.5, f"{side}EB": -1.5}
+    back = {f"{side}SP": 1.0, f"{side}EB": -2.5}
+    return [{f"{side}WY": s * math.pi, **extra} for s in (1.0, -1.0) for extra in ({}, bent, back)]
+
+
 class PegInHole(Algorithm):
     """The peg-in-hole task (see the module docstring); writes the peg arm's references and ``peg.*``.
 
@@ -177,14 +143,15 @@ class PegInHole(Algorithm):
         self.tip = np.asarray(tip, dtype=float)
         self.hand = hand
         self.writes = tuple(f"joint.{j}.ref" for j in self.arm.joints) + ("peg.*",)
-        self.seeds = [{f"{hand[0].upper()}WY": s * math.pi} for s in (1.0, -1.0)] if f"{hand[0].upper()}WY" in \
-            platform.joint_names else []
+        self.seeds = arm_seeds(platform, hand)
         self.phase = WAIT
         self.target = np.full(3, np.nan)
         """Commanded tip position, estimator frame [m]."""
         self.feedforward = np.zeros(3)
         """Pelvis offset the whole-body plan asks of the stance [m]."""
         self.planned_shift = np.zeros(3)
+        self.lift_clearance = math.nan
+        """Least distance of the peg from the block along the chosen lift path [m]."""
         self.reached: dict[int, float] = {}
         self._phase_start = 0.0
         self._unyaw = np.array([1.0, 0.0, 0.0, 0.0])
@@ -252,10 +219,20 @@ class PegInHole(Algorithm):
         base, quat = self._base(state)
         _, tip = self.arm.tool_pose(q, base, quat)
         over = tip + self._error(state, p.approach)  # the tip's target above the hole, estimator frame
-        behind = self.hole.half_width + self.hole.wall + p.clearance  # short of the block's near wall
-        lift = np.array([over[0] - behind, over[1], over[2] + p.clearance])
-        self._lift_arm = self.arm.solve_seeded(q, lift, self.seeds, axis=DOWN, base_position=base,
-                                               base_quat=quat).q[self.arm.index]
+        near_wall = over[0] - self.hole.half_width - self.hole.wall - p.clearance
+        lift = np.array([min(tip[0], near_wall), over[1], over[2] + p.clearance])  # raised where it is
+        hole = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float)
+        block = Hole(x=hole[0], y=hole[1], rim=hole[2], half_width=self.hole.half_width,
+                     depth=min(self.hole.depth, 0.5 * hole[2]), wall=self.hole.wall).boxes()[:4]
+        found = [sol for sol in self.arm.candidates(q, lift, self.seeds, axis=DOWN, base_position=base,
+                                                    base_quat=quat) if sol.position_error < 1e-3]
+        if not found:
+            raise UnreachableError(f"peg_in_hole: the {self.hand} arm cannot lift the peg to {lift.round(3).tolist()}")
+        # of the arm configurations that lift the peg, the one whose straight joint path keeps it farthest
+        # from the block (the thesis planned this path with CBiRRT)
+        best = max(found, key=lambda sol: self._clearance(q, sol.q, base, quat, block))
+        self.lift_clearance = self._clearance(q, best.q, base, quat, block)
+        self._lift_arm = best.q[self.arm.index]
         self._path = (lift, over)
         self._goal = over - np.array([0.0, 0.0, p.approach + p.insert_depth])
         feet = {side: self.model.foot_pose(side, q, base, quat) for side in ("left", "right")}
@@ -265,6 +242,20 @@ class PegInHole(Algorithm):
         plan = self.wbik.solve(start, base, quat, feet, com_xy=center[:2], pelvis_rot=quat_to_matrix(quat),
                                hands={self.hand: HandTask(self.tip, self._goal, DOWN)}, reference=start)
         self.planned_shift = plan.base_position - base
+
+    def _clearance(self, start: np.ndarray, end: np.ndarray, base: np.ndarray, quat: np.ndarray,
+                   block: list[Box]) -> float:
+        """Least distance from the block's walls of points along the peg on the straight joint path [m]."""
+        least = math.inf
+        frame = f"{self.hand}_hand"
+        for s in np.linspace(0.0, 1.0, PATH_SAMPLES):
+            rot, wrist = self.model.frame_pose(frame, start + s * (end - start), base, quat)
+            for share in PEG_POINTS:
+                point = wrist + rot @ (share * self.tip)
+                for b in block:
+                    gap = np.maximum(np.abs(point[:2] - [b.x, b.y]) - [b.length / 2, b.width / 2], 0.0)
+                    least = min(least, float(np.linalg.norm([*gap, max(point[2] - b.height, 0.0)])))
+        return least
 
     def _advance(self, state: State, now: float, q: np.ndarray) -> None:
         p = self.params
@@ -328,24 +319,5 @@ class PegInHole(Algorithm):
         """The phase reached, when each began and the planned pelvis shift."""
         return {"phase": self.phase, "inserted": self.phase == DONE,
                 "phase_start_s": {str(k): v for k, v in self.reached.items()},
-                "planned_pelvis_shift_m": self.planned_shift.tolist()}
+                "planned_pelvis_shift_m": self.planned_shift.tolist(), "lift_clearance_m": self.lift_clearance}
 
-
-def seeded_trial(seed: int, hole: Hole | None = None, spread: float = 0.02,
-                 grasp: float = 0.005) -> tuple[Hole, tuple[float, float]]:
-    """A seeded variation of the task: the hole moved by up to ``spread`` in x and y, the peg's grasp off the
-    hand's axis by up to ``grasp`` in x and y [m] (uniform). Returns (hole, (offset_x, offset_y))."""
-    hole = hole or Hole()
-    rng = np.random.default_rng(seed)
-    dx, dy, gx, gy = rng.uniform(-1.0, 1.0, 4) * np.array([spread, spread, grasp, grasp])
-    moved = Hole(x=hole.x + float(dx), y=hole.y + float(dy), rim=hole.rim, half_width=hole.half_width,
-                 depth=hole.depth, wall=hole.wall)
-    return moved, (float(gx), float(gy))
-
-
-def trial_overrides(seed: int, hole: Hole | None = None, spread: float = 0.02, grasp: float = 0.005) -> list[str]:
-    """``--set`` overrides of :func:`seeded_trial` for a run config that holds a peg (``configs/hubo2_peg.yaml``):
-    the block's boxes, ``script.hole``, the grasp offset and the motion-capture seed."""
-    moved, (gx, gy) = seeded_trial(seed, hole, spread, grasp)
-    return [boxes_override(moved.boxes()), f"script.hole.x={moved.x!r}", f"script.hole.y={moved.y!r}",
-            f"world.peg.offset_x={gx!r}", f"world.peg.offset_y={gy!r}", f"script.feed.seed={seed}"]

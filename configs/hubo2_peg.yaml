@@ -1,6 +1,6 @@
 # hubo2 in mujoco with a peg in the right hand and a square hole ahead (thesis §6.7). Run:
 #   conductor run configs/hubo2_peg.yaml scripts/peg_in_hole.py
-# The boxes are conductor_algorithms.peg_in_hole.Hole().boxes() (script.hole's defaults): four walls and the
+# The boxes are conductor_algorithms.hole.Hole().boxes() (script.hole's defaults): four walls and the
 # bottom of a 40 mm square opening whose rim is 0.62 m up; bench/posture.py moves both together per seed.
 platform: hubo2
 driver:

@@ -3,7 +3,7 @@
     conductor run configs/hubo2_peg.yaml scripts/peg_in_hole.py --set script.feed.seed=3
 
 The world must hold the peg (``world.peg``) and the hole's block (``world.terrain.boxes`` equal to
-``script.hole``'s :meth:`~conductor_algorithms.peg_in_hole.Hole.boxes`; ``configs/hubo2_peg.yaml`` has both).
+``script.hole``'s :meth:`~conductor_algorithms.hole.Hole.boxes`; ``configs/hubo2_peg.yaml`` has both).
 Algorithms, in tick order: the estimator, the home pose, the motion-capture stand-in (peg tip from the
 simulator, the hole's opening as a fixed marker), the CRPC stack with the task's stance feed-forward, and
 the task (:class:`~conductor_algorithms.peg_in_hole.PegInHole`). The run ends when the peg is in or the
@@ -20,7 +20,8 @@ from conductor.dashboard import recorded_names, style_series
 from conductor.errors import ConfigError
 from conductor_algorithms.crpc import CrpcParams
 from conductor_algorithms.crpc_stack import CrpcGains, crpc_algorithms, robust_figures
-from conductor_algorithms.peg_in_hole import DONE, Hole, PegInHole, PegTaskParams
+from conductor_algorithms.hole import Hole
+from conductor_algorithms.peg_in_hole import DONE, PegInHole, PegTaskParams
 from conductor_algorithms.pose_feed import PoseFeed, PoseFeedParams
 from conductor_algorithms.posture_dashboard import crpc_series, peg_blueprint
 

@@ -15,7 +15,8 @@ from conductor.props import HeldPeg
 from conductor.runtime import load_platform, run
 from conductor.state import Schema, State, Variable
 from conductor.world import Terrain, World
-from conductor_algorithms.peg_in_hole import DONE, Hole, seeded_trial, trial_overrides
+from conductor_algorithms.hole import Hole, seeded_trial, trial_overrides
+from conductor_algorithms.peg_in_hole import DONE
 from conductor_algorithms.pose_feed import PoseFeed, PoseFeedParams
 from conductor_drivers.sim.mujoco_world import MujocoWorld
 from conductor_drivers.sim.pybullet_world import PybulletWorld
