@@ -21,9 +21,10 @@ noise and latency. Phases (``peg.phase``):
 2. *over*: the tip's target runs in a straight line to ``approach`` above the
    hole (arm IK every tick, relative to the measured pelvis).
 3. *align*: the target moves by ``align_gain · e`` per second, ``e`` the hole's
-   pre-insertion point minus the peg tip, both from motion capture (low-passed
-   over ``error_filter`` against the capture noise), until its horizontal part
-   stays below ``align_tolerance`` for ``align_hold`` seconds. The thesis moved the
+   pre-insertion point minus the peg tip, until its horizontal part stays below
+   ``align_tolerance`` for ``align_hold`` seconds. Every use of motion capture
+   (the plan too) takes the hole-minus-tip vector low-passed over ``error_filter``
+   from the first frame on, against the capture noise. The thesis moved the
    pelvis to remove this last error; here the arm does, because CRPC holds
    the pelvis where the ZMP is centered.
 4. *insert*: the target descends at ``insert_speed`` while the horizontal
@@ -59,6 +60,8 @@ WAIT, LIFT, OVER, ALIGN, INSERT, DONE, FAILED = range(7)
 GOAL_MARGIN = 0.01
 #: Arm IK steps per tick: the target moves little from one tick to the next.
 TICK_ITERATIONS = 3
+#: How close the lift pose must get to its target; it only has to clear the block [m].
+LIFT_TOLERANCE = 0.01
 #: Samples along the lift's joint path, and points along the hand's axis (shares of the way to the tip),
 #: whose distance from the block chooses the lift's arm configuration.
 PATH_SAMPLES = 40
@@ -183,19 +186,21 @@ class PegInHole(Algorithm):
         q = np.asarray(state.view("joint.*.pos"), dtype=float)
         return np.where(np.isfinite(q), q, self._q)
 
-    def _error(self, state: State, height: float) -> np.ndarray:
-        """Motion capture: the point ``height`` above the hole's opening minus the peg tip [m]."""
-        hole = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float)
-        return hole + np.array([0.0, 0.0, height]) - np.asarray(state.view("mocap.peg.[xyz]"), dtype=float)
-
-    def _smoothed(self, error: np.ndarray) -> np.ndarray:
-        """The low-passed error (reset to the raw one when it was unknown)."""
+    def _capture(self, state: State) -> None:
+        """Low-pass the captured hole-minus-tip vector (from the first frame on)."""
+        raw = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float) - np.asarray(state.view("mocap.peg.[xyz]"),
+                                                                                    dtype=float)
+        if not np.all(np.isfinite(raw)):
+            return
         tau = self.params.error_filter
         if tau <= 0.0 or not np.all(np.isfinite(self._filtered)):
-            self._filtered = error.copy()
+            self._filtered = raw.copy()
         else:
-            self._filtered += (1.0 - math.exp(-self.dt / tau)) * (error - self._filtered)
-        return self._filtered
+            self._filtered += (1.0 - math.exp(-self.dt / tau)) * (raw - self._filtered)
+
+    def _error(self, height: float) -> np.ndarray:
+        """The point ``height`` above the hole's opening minus the peg tip, motion capture low-passed [m]."""
+        return self._filtered + np.array([0.0, 0.0, height])
 
     # -- phases ----------------------------------------------------------------------------------------
 
@@ -218,14 +223,14 @@ class PegInHole(Algorithm):
         p = self.params
         base, quat = self._base(state)
         _, tip = self.arm.tool_pose(q, base, quat)
-        over = tip + self._error(state, p.approach)  # the tip's target above the hole, estimator frame
+        over = tip + self._error(p.approach)  # the tip's target above the hole, estimator frame
         near_wall = over[0] - self.hole.half_width - self.hole.wall - p.clearance
-        lift = np.array([min(tip[0], near_wall), over[1], over[2] + p.clearance])  # raised where it is
+        lift = np.array([min(tip[0], near_wall), over[1], over[2] + p.clearance])  # raised, short of the block
         hole = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float)
         block = Hole(x=hole[0], y=hole[1], rim=hole[2], half_width=self.hole.half_width,
                      depth=min(self.hole.depth, 0.5 * hole[2]), wall=self.hole.wall).boxes()[:4]
         found = [sol for sol in self.arm.candidates(q, lift, self.seeds, axis=DOWN, base_position=base,
-                                                    base_quat=quat) if sol.position_error < 1e-3]
+                                                    base_quat=quat) if sol.position_error < LIFT_TOLERANCE]
         if not found:
             raise UnreachableError(f"peg_in_hole: the {self.hand} arm cannot lift the peg to {lift.round(3).tolist()}")
         # of the arm configurations that lift the peg, the one whose straight joint path keeps it farthest
@@ -262,7 +267,7 @@ class PegInHole(Algorithm):
         elapsed = now - self._phase_start
         if self.phase not in (DONE, FAILED) and now >= p.timeout:
             self._enter(FAILED, now)
-        elif self.phase == WAIT and now >= p.start_time and np.all(np.isfinite(self._error(state, 0.0))):
+        elif self.phase == WAIT and now >= p.start_time and np.all(np.isfinite(self._filtered)):
             self._plan(state, q)
             self._enter(LIFT, now)
         elif self.phase == LIFT and elapsed >= p.lift_time:
@@ -275,7 +280,7 @@ class PegInHole(Algorithm):
             self._held = self._held + self.dt if close else 0.0
             if self._held >= p.align_hold:
                 self._enter(INSERT, now)
-        elif self.phase == INSERT and -self._error(state, -p.insert_depth)[2] <= 0.0:
+        elif self.phase == INSERT and -self._error(-p.insert_depth)[2] <= 0.0:
             self._enter(DONE, now)
 
     def step(self, state: State) -> None:
@@ -283,6 +288,7 @@ class PegInHole(Algorithm):
         p = self.params
         now = state["time"]
         q = self._measured(state)
+        self._capture(state)
         self._advance(state, now, q)
         s = minimum_jerk((now - self._phase_start) / p.lift_time) if self.phase == LIFT else 1.0
         self.feedforward = self.planned_shift * (s if self.phase == LIFT else float(self.phase > WAIT))
@@ -295,7 +301,7 @@ class PegInHole(Algorithm):
                 self.target = lift + minimum_jerk((now - self._phase_start) / p.over_time) * (over - lift)
             else:
                 height = p.approach if self.phase == ALIGN else -p.insert_depth
-                error = self._smoothed(self._error(state, height)).copy()
+                error = self._error(height)
                 if self.phase == INSERT:  # descend at the set speed, correct sideways
                     error[2] = max(error[2], -p.insert_speed / max(p.align_gain, 1e-9))
                 self.target = self.target + self.dt * p.align_gain * np.nan_to_num(error)
@@ -307,7 +313,7 @@ class PegInHole(Algorithm):
         for j, k in zip(self.arm.joints, self.arm.index):
             state[f"joint.{j}.ref"] = cmd[k]
         state["peg.phase"] = self.phase
-        state.assign("peg.err.[xyz]", self._error(state, p.approach if self.phase <= ALIGN else -p.insert_depth))
+        state.assign("peg.err.[xyz]", self._error(p.approach if self.phase <= ALIGN else -p.insert_depth))
         state.assign("peg.target.[xyz]", self.target)
         state.assign("peg.cmd.d[xyz]", self.feedforward)
 
