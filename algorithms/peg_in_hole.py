@@ -17,7 +17,9 @@ noise and latency. Phases (``peg.phase``):
    (a seeded arm IK, :func:`arm_seeds`: Hubo2+'s wrist turns half a turn to
    point the hand down). Of the arm configurations that reach the lift pose,
    the one whose straight joint path keeps the peg farthest from the block is
-   taken (the thesis planned its path with CBiRRT).
+   taken (the thesis planned its path with CBiRRT), among those from which
+   the arm, moving continuously, reaches the approach point and the goal with
+   the planned pelvis.
 2. *over*: the tip's target runs in a straight line to ``approach`` above the
    hole (arm IK every tick, relative to the measured pelvis).
 3. *align*: the target moves by ``align_gain · e`` per second, ``e`` the hole's
@@ -155,6 +157,8 @@ class PegInHole(Algorithm):
         self.planned_shift = np.zeros(3)
         self.lift_clearance = math.nan
         """Least distance of the peg from the block along the chosen lift path [m]."""
+        self.lift_onward = False
+        """Whether the chosen lift configuration reaches the approach point and the goal continuously."""
         self.reached: dict[int, float] = {}
         self._phase_start = 0.0
         self._unyaw = np.array([1.0, 0.0, 0.0, 0.0])
@@ -219,34 +223,41 @@ class PegInHole(Algorithm):
         self._held = 0.0
 
     def _plan(self, state: State, q: np.ndarray) -> None:
-        """From the first frames: the lift pose, the straight path over the hole, the whole-body feed-forward."""
+        """From the filtered captures: the whole-body plan and feed-forward, the lift pose, the straight path."""
         p = self.params
         base, quat = self._base(state)
         _, tip = self.arm.tool_pose(q, base, quat)
         over = tip + self._error(p.approach)  # the tip's target above the hole, estimator frame
+        self._goal = over - np.array([0.0, 0.0, p.approach + p.insert_depth])
         near_wall = over[0] - self.hole.half_width - self.hole.wall - p.clearance
         lift = np.array([min(tip[0], near_wall), over[1], over[2] + p.clearance])  # raised, short of the block
-        hole = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float)
-        block = Hole(x=hole[0], y=hole[1], rim=hole[2], half_width=self.hole.half_width,
-                     depth=min(self.hole.depth, 0.5 * hole[2]), wall=self.hole.wall).boxes()[:4]
         found = [sol for sol in self.arm.candidates(q, lift, self.seeds, axis=DOWN, base_position=base,
                                                     base_quat=quat) if sol.position_error < LIFT_TOLERANCE]
         if not found:
             raise UnreachableError(f"peg_in_hole: the {self.hand} arm cannot lift the peg to {lift.round(3).tolist()}")
-        # of the arm configurations that lift the peg, the one whose straight joint path keeps it farthest
-        # from the block (the thesis planned this path with CBiRRT)
-        best = max(found, key=lambda sol: self._clearance(q, sol.q, base, quat, block))
-        self.lift_clearance = self._clearance(q, best.q, base, quat, block)
-        self._lift_arm = best.q[self.arm.index]
-        self._path = (lift, over)
-        self._goal = over - np.array([0.0, 0.0, p.approach + p.insert_depth])
         feet = {side: self.model.foot_pose(side, q, base, quat) for side in ("left", "right")}
         center = 0.5 * (feet["left"][1] + feet["right"][1])
-        start = q.copy()
-        start[self.arm.index] = self._lift_arm
+        start = found[0].q
         plan = self.wbik.solve(start, base, quat, feet, com_xy=center[:2], pelvis_rot=quat_to_matrix(quat),
                                hands={self.hand: HandTask(self.tip, self._goal, DOWN)}, reference=start)
         self.planned_shift = plan.base_position - base
+        hole = np.asarray(state.view("mocap.hole.[xyz]"), dtype=float)
+        block = Hole(x=hole[0], y=hole[1], rim=hole[2], half_width=self.hole.half_width,
+                     depth=min(self.hole.depth, 0.5 * hole[2]), wall=self.hole.wall).boxes()[:4]
+
+        # Of the arm configurations that lift the peg, the one whose straight joint path keeps it farthest from
+        # the block (the thesis planned this path with CBiRRT), among those from which the arm, moving
+        # continuously, still reaches the approach point and the goal with the planned pelvis.
+        def score(sol) -> tuple[bool, float]:
+            above = self.arm.solve(sol.q, over, axis=DOWN, base_position=plan.base_position, base_quat=quat)
+            down = self.arm.solve(above.q, self._goal, axis=DOWN, base_position=plan.base_position, base_quat=quat)
+            onward = max(above.position_error, down.position_error) < 1e-3
+            return onward, self._clearance(q, sol.q, base, quat, block)
+
+        scored = [(score(sol), sol) for sol in found]
+        (self.lift_onward, self.lift_clearance), best = max(scored, key=lambda item: item[0])
+        self._lift_arm = best.q[self.arm.index]
+        self._path = (lift, over)
 
     def _clearance(self, start: np.ndarray, end: np.ndarray, base: np.ndarray, quat: np.ndarray,
                    block: list[Box]) -> float:
@@ -325,5 +336,6 @@ class PegInHole(Algorithm):
         """The phase reached, when each began and the planned pelvis shift."""
         return {"phase": self.phase, "inserted": self.phase == DONE,
                 "phase_start_s": {str(k): v for k, v in self.reached.items()},
-                "planned_pelvis_shift_m": self.planned_shift.tolist(), "lift_clearance_m": self.lift_clearance}
+                "planned_pelvis_shift_m": self.planned_shift.tolist(), "lift_clearance_m": self.lift_clearance,
+                "lift_reaches_goal": self.lift_onward}
 
