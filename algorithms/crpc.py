@@ -94,8 +94,10 @@ class CascadeRobustPosture(Algorithm):
 
     name = "crpc"
     reads = ("time", "ft.lfoot.*", "ft.rfoot.*", "imu.pelvis.q[wxyz]")
-    writes = ("crpc.phase", "crpc.leg", "crpc.converged", "crpc.df", "crpc.dzmp.*", "crpc.zmp.*", "crpc.err.*",
-              "crpc.lzmp.*", "crpc.rzmp.*")
+    writes = {"status": ("crpc.phase", "crpc.leg", "crpc.converged"), "df": "crpc.df",
+              "dzmp": ("crpc.dzmp.x", "crpc.dzmp.y"), "zmp": ("crpc.zmp.x", "crpc.zmp.y"),
+              "err": ("crpc.err.roll", "crpc.err.pitch"), "lzmp": ("crpc.lzmp.x", "crpc.lzmp.y"),
+              "rzmp": ("crpc.rzmp.x", "crpc.rzmp.y")}
 
     def __init__(self, platform: Platform, params: CrpcParams | dict | None = None, rate: float | None = None):
         super().__init__(platform)
@@ -164,15 +166,13 @@ class CascadeRobustPosture(Algorithm):
         met = m.met(self.params.tolerances)
         self._advance(state["time"], met, m.fz)
         self.last = m
-        state["crpc.phase"] = self.phase
-        state["crpc.leg"] = self.leg
-        state["crpc.converged"] = float(all(met[g] for g in ROBUST_GOALS))
-        state["crpc.df"] = m.force_difference
-        state["crpc.dzmp.x"], state["crpc.dzmp.y"] = m.zmp_difference
-        state["crpc.zmp.x"], state["crpc.zmp.y"] = m.zmp
-        state["crpc.err.roll"], state["crpc.err.pitch"] = m.tilt_error
-        state["crpc.lzmp.x"], state["crpc.lzmp.y"] = m.foot_zmp[0]
-        state["crpc.rzmp.x"], state["crpc.rzmp.y"] = m.foot_zmp[1]
+        self.output("status").write(state, (self.phase, self.leg, float(all(met[g] for g in ROBUST_GOALS))))
+        self.output("df").write(state, float(m.force_difference))
+        self.output("dzmp").write(state, m.zmp_difference)
+        self.output("zmp").write(state, m.zmp)
+        self.output("err").write(state, m.tilt_error)
+        self.output("lzmp").write(state, m.foot_zmp[0])
+        self.output("rzmp").write(state, m.foot_zmp[1])
 
     def metrics(self) -> dict[str, Any]:
         """Phase start times, the time to the robust posture and the last measurement."""

@@ -78,7 +78,7 @@ class UpperBodyOrientation(_CascadeController):
 
     name = "crpc_orientation"
     reads = ("crpc.phase", "crpc.err.*")
-    writes = ("crpc.cmd.roll", "crpc.cmd.pitch")
+    writes = {"cmd": ("crpc.cmd.roll", "crpc.cmd.pitch")}
     phases = (LEG, OTHER_LEG, COM, ROBUST)
 
     def __init__(self, platform: Platform, gain: float = 0.5, limit: float = 0.3, rate: float | None = None):
@@ -95,7 +95,7 @@ class UpperBodyOrientation(_CascadeController):
         """Integrate the orientation error in the phases that run it."""
         if self.active(state):
             self.command = self.integrate(self.command, np.array(state.view("crpc.err.*")))
-        state["crpc.cmd.roll"], state["crpc.cmd.pitch"] = self.command
+        self.output("cmd").write(state, self.command)
 
 
 class ZmpDifference(_CascadeController):
@@ -110,7 +110,7 @@ class ZmpDifference(_CascadeController):
 
     name = "crpc_zmp_difference"
     reads = ("crpc.phase", "crpc.leg", "crpc.dzmp.x", "crpc.dzmp.y")
-    writes = tuple(f"crpc.cmd.{f}.{a}" for f, _ in SIDES for a in ("pitch", "roll"))
+    writes = {f: (f"crpc.cmd.{f}.pitch", f"crpc.cmd.{f}.roll") for f, _ in SIDES}
     phases = (OTHER_LEG, COM, ROBUST)
 
     def __init__(self, platform: Platform, gain: float = 1.0, limit: float = 0.15, rate: float | None = None):
@@ -131,7 +131,7 @@ class ZmpDifference(_CascadeController):
             error = other * np.array([state["crpc.dzmp.x"], state["crpc.dzmp.y"]])  # this foot minus the other
             self.tilts[i] = self.integrate(self.tilts[i], np.array([-error[0], error[1]]))
         for i, (f, _) in enumerate(SIDES):
-            state[f"crpc.cmd.{f}.pitch"], state[f"crpc.cmd.{f}.roll"] = self.tilts[i]
+            self.output(f).write(state, self.tilts[i])
 
 
 class MassDistributor(_CascadeController):
@@ -147,7 +147,7 @@ class MassDistributor(_CascadeController):
 
     name = "crpc_mass_distributor"
     reads = ("crpc.phase", "crpc.leg", "crpc.df")
-    writes = ("crpc.cmd.lfoot.dz", "crpc.cmd.rfoot.dz")
+    writes = {"lift": ("crpc.cmd.lfoot.dz", "crpc.cmd.rfoot.dz")}
     phases = (LEG, OTHER_LEG, COM, ROBUST)
 
     def __init__(self, platform: Platform, gain: float = 0.2, limit: float = 0.03, rate: float | None = None):
@@ -168,7 +168,7 @@ class MassDistributor(_CascadeController):
             i = 0 if leg == 1 else 1
             excess = leg * state["crpc.df"]  # this foot's F_z minus the other's
             self.lift[i] = self.integrate(self.lift[i], np.array(self.scale * excess))
-        state["crpc.cmd.lfoot.dz"], state["crpc.cmd.rfoot.dz"] = self.lift
+        self.output("lift").write(state, self.lift)
 
 
 class ZmpController(_CascadeController):
@@ -183,7 +183,7 @@ class ZmpController(_CascadeController):
 
     name = "crpc_zmp"
     reads = ("crpc.phase", "crpc.zmp.x", "crpc.zmp.y")
-    writes = ("crpc.cmd.dx", "crpc.cmd.dy")
+    writes = {"shift": ("crpc.cmd.dx", "crpc.cmd.dy")}
     phases = (COM, ROBUST)
 
     def __init__(self, platform: Platform, gain: float = 0.3, limit: float = 0.1, rate: float | None = None):
@@ -199,4 +199,4 @@ class ZmpController(_CascadeController):
         """Move the CoM toward the support center's ZMP."""
         if self.active(state):
             self.shift = self.integrate(self.shift, -np.array([state["crpc.zmp.x"], state["crpc.zmp.y"]]))
-        state["crpc.cmd.dx"], state["crpc.cmd.dy"] = self.shift
+        self.output("shift").write(state, self.shift)

@@ -147,7 +147,9 @@ class PegInHole(Algorithm):
         self.wbik = WholeBodyIk(platform, model=self.model)
         self.tip = np.asarray(tip, dtype=float)
         self.hand = hand
-        self.writes = tuple(f"joint.{j}.ref" for j in self.arm.joints) + ("peg.*",)
+        self.writes = {"arm": tuple(f"joint.{j}.ref" for j in self.arm.joints), "phase": "peg.phase",
+                       "err": tuple(f"peg.err.{a}" for a in "xyz"), "target": tuple(f"peg.target.{a}" for a in "xyz"),
+                       "feedforward": tuple(f"peg.cmd.d{a}" for a in "xyz")}
         self.seeds = arm_seeds(platform, hand)
         self.phase = WAIT
         self.target = np.full(3, np.nan)
@@ -321,12 +323,11 @@ class PegInHole(Algorithm):
             cmd = self.arm.solve(self._q, self.target, axis=DOWN, base_position=base, base_quat=quat,
                                  iterations=TICK_ITERATIONS).q
         self._q = cmd
-        for j, k in zip(self.arm.joints, self.arm.index):
-            state[f"joint.{j}.ref"] = cmd[k]
-        state["peg.phase"] = self.phase
-        state.assign("peg.err.[xyz]", self._error(p.approach if self.phase <= ALIGN else -p.insert_depth))
-        state.assign("peg.target.[xyz]", self.target)
-        state.assign("peg.cmd.d[xyz]", self.feedforward)
+        self.output("arm").write(state, cmd[self.arm.index])
+        self.output("phase").write(state, float(self.phase))
+        self.output("err").write(state, self._error(p.approach if self.phase <= ALIGN else -p.insert_depth))
+        self.output("target").write(state, self.target)
+        self.output("feedforward").write(state, self.feedforward)
 
     def done(self) -> bool:
         """True when the peg is in, or the task timed out."""

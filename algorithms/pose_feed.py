@@ -71,7 +71,7 @@ class PoseFeed(Algorithm):
         self.fixed = {name: np.asarray(src, dtype=float) for name, src in markers.items() if not isinstance(src, str)}
         self.names = list(markers)
         self.reads = ("time",) + tuple(f"{src}.[xyz]" for src in self.sources.values())
-        self.writes = tuple(f"mocap.{name}.[xyz]" for name in self.names)
+        self.writes = {name: tuple(f"mocap.{name}.{a}" for a in "xyz") for name in self.names}
         self._rng = np.random.default_rng(self.params.seed)
         self._pending: collections.deque[tuple[float, np.ndarray]] = collections.deque()
         self._published = np.full((len(self.names), 3), np.nan)
@@ -101,7 +101,7 @@ class PoseFeed(Algorithm):
         while self._pending and self._pending[0][0] + self.params.latency <= now + 1e-9:
             self._published = self._pending.popleft()[1]
         for i, name in enumerate(self.names):
-            state.assign(f"mocap.{name}.[xyz]", self._published[i])
+            self.output(name).write(state, self._published[i])
 
     def metrics(self) -> dict:
         """Frames sampled and the settings."""

@@ -47,7 +47,7 @@ class StanceIk(Algorithm):
     """
 
     name = "stance_ik"
-    writes = tuple(f"joint.{j}.ref" for j in LEG_JOINTS)
+    writes = {"legs": tuple(f"joint.{j}.ref" for j in LEG_JOINTS)}
 
     def __init__(self, platform: Platform, sources: Sequence[str] = ("crpc.cmd",),
                  bias: Mapping[str, float] | None = None):
@@ -101,7 +101,7 @@ class StanceIk(Algorithm):
             if np.isfinite(value):
                 self.offsets[k] += value
         try:
-            state.values[self.write_index] = self.solve(self.offsets)
+            self.output("legs").write(state, self.solve(self.offsets))
         except UnreachableError:
             self.unreachable += 1
 

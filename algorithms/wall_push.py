@@ -60,6 +60,10 @@ from conductor_algorithms.stance_ik import COMPONENTS, StanceIk
 POSTURE, APPROACH, PUSH, HOLD, DONE = 0, 1, 2, 3, 4
 #: (hand, wrist F/T) of the two arms.
 HANDS = (("left", "lwrist"), ("right", "rwrist"))
+#: Each hand's ``push.<l/r>hand.*`` values, in the order they are written.
+HAND_VALUES = ("force", "x", "y", "z", "fx", "fy", "fz")
+#: The stance offsets of the posture, written as ``push.cmd.*``.
+POSTURE_COMPONENTS = ("dx", "dz", "pitch")
 #: Arm IK steps per tick: the targets move little from one tick to the next.
 TICK_ITERATIONS = 3
 #: The hands point at the wall: their long axis along +x (the spin about it is left free).
@@ -210,7 +214,10 @@ class WallPush(Algorithm):
         """x of the wall's face [m]."""
         self.arms = {side: ArmIk(platform, side, tuple(hand_length(platform, side) * HAND_AXIS), model=self.model)
                      for side, _ in HANDS}
-        self.writes = tuple(f"joint.{j}.ref" for ik in self.arms.values() for j in ik.joints) + ("push.*",)
+        self.writes = {"arms": tuple(f"joint.{j}.ref" for ik in self.arms.values() for j in ik.joints),
+                       "push": tuple(f"push.{v}" for v in ("phase", "force", "force_ref", "zmp_model", "shift")),
+                       **{side: tuple(f"push.{side[0]}hand.{v}" for v in HAND_VALUES) for side, _ in HANDS},
+                       "posture": tuple(f"push.cmd.{c}" for c in POSTURE_COMPONENTS)}
         self.hand_mass = {side: hand_mass(self.model, f"{side}_hand") for side, _ in HANDS}
         self.stance = StanceIk(platform)
         self.posture = pushing_offsets(self.dip, platform, math.radians(p.lean), math.radians(p.trunk))
@@ -279,7 +286,7 @@ class WallPush(Algorithm):
             out += [Variable(f"{key}.{a}", "m", "hand contact point target, world frame") for a in "xyz"]
             out += [Variable(f"{key}.f{a}", "N", "force of the wall on the hand, world frame") for a in "xyz"]
         out += [Variable(f"push.cmd.{c}", "m" if c.startswith("d") else "rad", "stance offset of the posture")
-                for c in ("dx", "dz", "pitch")]
+                for c in POSTURE_COMPONENTS]
         return out
 
     def start(self, state: State) -> None:
@@ -347,22 +354,14 @@ class WallPush(Algorithm):
             offsets[COMPONENTS.index("dx")] += self.shift
             q = self._solve_arms(self._q, offsets, self.offset, iterations=TICK_ITERATIONS)
         self._q = q
-        for ik in self.arms.values():
-            for j, k in zip(ik.joints, ik.index):
-                state[f"joint.{j}.ref"] = q[k]
+        self.output("arms").write(state, np.concatenate([q[ik.index] for ik in self.arms.values()]))
         total = sum(f for f, _ in forces.values())
-        state["push.phase"] = self.phase
-        state["push.force"] = total
-        state["push.force_ref"] = force_ref
-        state["push.zmp_model"] = self.zmp0 - self.slope * total if self.phase > POSTURE else math.nan
-        state["push.shift"] = self.shift
+        zmp_model = self.zmp0 - self.slope * total if self.phase > POSTURE else math.nan
+        self.output("push").write(state, (self.phase, total, force_ref, zmp_model, self.shift))
         for side, (force, rot) in forces.items():
-            key = f"push.{side[0]}hand"
-            state[f"{key}.force"] = force
-            state.assign(f"{key}.[xyz]", self._target(side, self.offset[side]))
-            state.assign(f"{key}.f[xyz]", rot @ np.array([0.0, 0.0, force]))
-        for c in ("dx", "dz", "pitch"):
-            state[f"push.cmd.{c}"] = offsets[COMPONENTS.index(c)]
+            self.output(side).write(state, np.concatenate(
+                [[force], self._target(side, self.offset[side]), rot @ np.array([0.0, 0.0, force])]))
+        self.output("posture").write(state, [offsets[COMPONENTS.index(c)] for c in POSTURE_COMPONENTS])
 
     def done(self) -> bool:
         """True once the hold is over."""

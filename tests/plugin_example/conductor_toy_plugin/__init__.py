@@ -14,6 +14,7 @@ import numpy as np
 
 from conductor.algorithm import Algorithm
 from conductor.driver import Driver
+from conductor.errors import DriverError
 from conductor.platform import Foot, Joint, LegGeometry, Platform, Sensor
 
 PLATFORM = Platform(
@@ -30,45 +31,69 @@ PLATFORM = Platform(
 )
 
 
-class KinematicDriver(Driver):
-    """Ideal hardware: measured position equals the last command."""
+@dataclass
+class KinematicOptions:
+    """Options of the ``toy_kinematic`` driver.
+
+    Attributes:
+        lag: first-order tracking factor per tick (1 = perfect).
+        journal: file that each lifecycle call is appended to, one name a line ("" for none),
+            so a test can see what a run in another process told the driver.
+        fail_at: read() raises a DriverError once run time reaches this [s]; negative never.
+    """
+
+    lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+    journal: str = ""
+    fail_at: float = -1.0
+
+
+class KinematicDriver(Driver[KinematicOptions]):
+    """Ideal hardware: measured position equals the last command (the base class runs the lifecycle)."""
 
     name = "toy_kinematic"
+    Options = KinematicOptions
 
-    @dataclass
-    class Options:
-        """Options.
+    def _log(self, call: str) -> None:
+        if self.options.journal:
+            with open(self.options.journal, "a") as f:
+                f.write(call + "\n")
 
-        Attributes:
-            lag: first-order tracking factor per tick (1 = perfect).
-        """
-
-        lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
-
-    def configure(self) -> None:
+    def _configure(self) -> None:
+        self._log("configure")
         self.q = np.array(self.platform.home_pose())
         self.v = np.zeros_like(self.q)
         self.enabled = False
 
-    def activate(self) -> None:
+    def _activate(self) -> None:
+        self._log("activate")
         self.enabled = True
 
-    def read(self, state) -> None:
+    def _read(self, state) -> None:
+        if 0.0 <= self.options.fail_at <= state["time"]:
+            raise DriverError("toy_kinematic: joint J2 encoder stopped answering", kind="no_reply",
+                              device="toy encoder 2", ids=(2,), joints=("J2",), hint="check the toy's cable")
         state.assign("joint.*.pos", self.q)
         state.assign("joint.*.vel", self.v)
         state.assign("joint.*.tau", np.zeros_like(self.q))
         state.assign("imu.pelvis.*", [1, 0, 0, 0, 0, 0, 0, 0, 0, 9.81])
 
-    def write(self, state) -> None:
+    def _send_targets(self, cmd) -> None:
         if self.enabled:
-            new = self.q + self.options.lag * (state.view("joint.*.cmd") - self.q)
+            new = self.q + self.options.lag * (cmd - self.q)
             self.v = (new - self.q) / self.context.period
             self.q = new
 
-    def safe_state(self) -> None:
-        self.enabled = False
+    def _hold(self) -> None:
+        self._log("safe_state")
+        self.v = np.zeros_like(self.q)
 
-    def close(self) -> None:
+    def _limp(self) -> None:
+        self._log("safe_state")
+        self.enabled = False
+        self.v = np.zeros_like(self.q)
+
+    def _close(self) -> None:
+        self._log("close")
         self.enabled = False
 
 
@@ -83,4 +108,4 @@ class Wave(Algorithm):
         self.amplitude = amplitude
 
     def step(self, state) -> None:
-        state["joint.J1.ref"] = self.amplitude * math.sin(2 * math.pi * state["time"])
+        self.output("joint.J1.ref").write(state, self.amplitude * math.sin(2 * math.pi * state["time"]))
