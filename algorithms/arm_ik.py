@@ -17,8 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from conductor.errors import ConfigError
 from conductor.model import RobotModel
 from conductor.platform import Platform
+from conductor.world import World
 from conductor_algorithms.diff_ik import axis_task, bounded_step, joint_limits, orientation_error, tool_point
 from conductor_algorithms.ranges import check_ranges
 
@@ -26,6 +28,24 @@ from conductor_algorithms.ranges import check_ranges
 ARM_SUFFIXES = ("SP", "SR", "SY", "EB", "WY", "WP", "WR")
 #: The hand's long axis in its own frame: the hand hangs along -z in the zero pose.
 HAND_AXIS = np.array([0.0, 0.0, -1.0])
+
+
+def require_no_self_collision(world: World, where: str, task: str) -> None:
+    """Refuse an arm task in a world whose robot collides with itself (``world.self_collision``).
+
+    The platforms' collision boxes of forearm and hand overlap once the wrist
+    bends (they are two links apart, so self-collision does not exempt them),
+    and the forearms touch the torso in the pushing posture: on Hubo2+ those
+    contacts loaded each wrist F/T with -356 N before any push, and the wrist
+    force is what the arm tasks measure.
+
+    Raises:
+        ConfigError: naming ``world.self_collision`` (``where``: the config's name).
+    """
+    if world.self_collision:
+        raise ConfigError(f"{where}: world.self_collision: {task} needs it false (the URDFs' forearm and hand "
+                          "collision boxes overlap when the wrist bends, and that contact passes through the "
+                          "wrist F/T); set world.self_collision=false")
 
 
 def hand_length(platform: Platform, side: str) -> float:

@@ -96,7 +96,8 @@ def push_figures(out_dir: Path) -> dict:
         walls = terrain_overrides(Terrain(kind="boxes", boxes=[default_wall(load_platform(platform))]))
         for name, lean, trunk, hold in PUSH_POSTURES:
             s = run_script(f"{platform}_mujoco.yaml", "push_wall.py",
-                           [*walls, f"script.lean={lean}", f"script.trunk={trunk}", f"script.com_hold={hold}"],
+                           [*walls, "world.self_collision=false",
+                            f"script.lean={lean}", f"script.trunk={trunk}", f"script.com_hold={hold}"],
                            out_dir / f"push_{platform}_{name.split()[0]}_{int(hold)}")
             out[f"{platform} {name}"] = {"ok": s["ok"], **s.get("script", {}), **s["algorithms"]["wall_push"],
                                          "wall_time_s": s["wall_time_s"]}
@@ -120,10 +121,10 @@ def crpc_figures(out_dir: Path) -> dict:
     return out
 
 
-def peg_figures(out_dir: Path, seeds: int) -> dict:
-    """Peg-in-hole on Hubo2+ over seeded hole positions and grasps, for three motion-capture qualities."""
+def peg_figures(out_dir: Path, seeds: int, qualities: list[int]) -> dict:
+    """Peg-in-hole on Hubo2+ over seeded hole positions and grasps, for the motion-capture qualities chosen."""
     out = {}
-    for label, noise, latency in MOCAP_QUALITIES:
+    for label, noise, latency in (MOCAP_QUALITIES[i] for i in qualities):
         trials = []
         for seed in range(seeds):
             s = run_script("hubo2_peg.yaml", "peg_in_hole.py",
@@ -178,6 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="dip,push,crpc,peg", help="comma-separated parts")
     parser.add_argument("--seeds", type=int, default=10, help="peg-in-hole seeds per condition")
+    parser.add_argument("--mocap", default="0,1,2", help="peg-in-hole: indices of MOCAP_QUALITIES to run")
     parser.add_argument("--out", default="runs/bench_posture", help="output directory")
     args = parser.parse_args(argv)
     out_dir = Path(args.out)
@@ -193,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     if "crpc" in parts:
         figures["crpc"] = crpc_figures(out_dir)
     if "peg" in parts:
-        figures["peg"] = peg_figures(out_dir, args.seeds)
+        figures["peg"] = peg_figures(out_dir, args.seeds, [int(i) for i in args.mocap.split(",")])
     report(figures)
     print(f"after {time.perf_counter() - started:.0f} s: {load()}")
     (out_dir / "posture.json").write_text(json.dumps(figures, indent=1, default=float) + "\n")

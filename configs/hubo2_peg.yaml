@@ -17,6 +17,7 @@ record:
   parquet: true
   rerun: true
 world:
+  self_collision: false  # the wrist F/T would carry the forearm-hand contact (arm_ik.require_no_self_collision)
   peg:
     hand: right
     length: 0.15

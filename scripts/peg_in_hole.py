@@ -18,6 +18,7 @@ import numpy as np
 
 from conductor.dashboard import recorded_names, style_series
 from conductor.errors import ConfigError
+from conductor_algorithms.arm_ik import require_no_self_collision
 from conductor_algorithms.crpc import CrpcParams
 from conductor_algorithms.crpc_stack import CrpcGains, crpc_algorithms, robust_figures
 from conductor_algorithms.hole import Hole
@@ -51,6 +52,7 @@ def build(ctx):
     peg = ctx.config.world.peg
     if peg is None:
         raise ConfigError(f"{ctx.config_name}: world.peg: the peg-in-hole task needs a peg in a hand")
+    require_no_self_collision(ctx.config.world, ctx.config_name, "the peg-in-hole task")
     missing = params.hole.missing_from(ctx.config.world.terrain.obstacles())
     if missing:
         raise ConfigError(f"{ctx.config_name}: world.terrain.boxes lacks the block of script.hole "

@@ -15,7 +15,7 @@ from conductor.runtime import load_platform, run
 from conductor.world import Terrain
 from conductor_algorithms.surfaces import surface_overrides, terrain_overrides
 from conductor_algorithms.wall_push import default_wall
-from conductor_drivers.hubo_can.emulator_cli import make_backend
+from conductor_drivers.hubo_can.emulator.physics_setup import make_backend
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,7 +39,8 @@ def run_on_can(platform: str, script: str, overrides: list[str], out: Path):
 @pytest.mark.slow
 def test_push_runs_unchanged_on_the_can_tier_with_the_wrist_ft_frames(tmp_path):
     walls = terrain_overrides(Terrain(kind="boxes", boxes=[default_wall(load_platform("hubo2"))]))
-    result = run_on_can("hubo2", "push_wall.py", [*walls, "script.ramp_time=6", "script.hold_time=0.5"], tmp_path)
+    result = run_on_can("hubo2", "push_wall.py", [*walls, "world.self_collision=false", "script.ramp_time=6",
+                                                 "script.hold_time=0.5"], tmp_path)
     assert result.ok and result.summary["end"] == "done", result.message
     figures = result.summary["script"]
     assert figures["slope_ratio"] == pytest.approx(1.0, abs=0.10) and figures["r2"] > 0.98, figures

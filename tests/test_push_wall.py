@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def wall_config(platform: str):
     """The platform's MuJoCo config with its default wall ahead."""
     walls = terrain_overrides(Terrain(kind="boxes", boxes=[default_wall(load_platform(platform))]))
-    return load_config(ROOT / "configs" / f"{platform}_mujoco.yaml", ["record.rerun=false", *walls])
+    return load_config(ROOT / "configs" / f"{platform}_mujoco.yaml", ["record.rerun=false", *walls,
+                                                                     "world.self_collision=false"])
 
 
 @pytest.mark.slow
@@ -51,3 +52,29 @@ def test_the_wall_comes_from_the_terrain_and_its_absence_is_named():
 def test_mini_hubo_has_no_wrist_ft_and_the_push_says_so(tmp_path):
     with pytest.raises(ConfigError, match=r"mini_hubo has no wrist F/T sensor \['lwrist', 'rwrist'\]"):
         run(wall_config("mini_hubo"), ROOT / "scripts" / "push_wall.py", tmp_path)
+
+
+def test_the_push_refuses_self_collision_whose_forearm_hand_contact_loads_the_wrist(tmp_path):
+    import mujoco
+
+    from conductor.world import World
+    from conductor_drivers.sim.mujoco_world import MujocoWorld
+
+    p = load_platform("hubo2")
+    wall = default_wall(p)
+    push = WallPush(p, Terrain(kind="boxes", boxes=[wall]), PushParams())
+    world = MujocoWorld(p, World(self_collision=True))
+    try:  # the pushing posture's arms: the forearm and hand boxes overlap
+        world.data.qpos[world._qadr] = push._final_q
+        mujoco.mj_forward(world.model, world.data)
+        m = world.model
+        pairs = {tuple(sorted((m.body(m.geom_bodyid[c.geom1]).name, m.body(m.geom_bodyid[c.geom2]).name)))
+                 for c in world.data.contact[:world.data.ncon]}
+    finally:
+        world.close()
+    assert ("left_forearm", "left_hand") in pairs and ("right_forearm", "right_hand") in pairs
+    walls = terrain_overrides(Terrain(kind="boxes", boxes=[wall]))
+    config = load_config(ROOT / "configs" / "hubo2_mujoco.yaml", ["record.rerun=false", "world.self_collision=true",
+                                                                  *walls])
+    with pytest.raises(ConfigError, match="world.self_collision: the pushing experiment needs it false"):
+        run(config, ROOT / "scripts" / "push_wall.py", tmp_path)
