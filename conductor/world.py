@@ -19,6 +19,7 @@ import numpy as np
 
 from conductor.disturbances import Actuators, Payload, Push, RandomPushes
 from conductor.obstacle_field import ObstacleField
+from conductor.props import HeldPeg
 
 #: Colour of terrain solids (stairs, slopes, boxes without a colour), red, green, blue [0, 1].
 TERRAIN_COLOR = (0.55, 0.45, 0.35)
@@ -210,6 +211,7 @@ class World:
             (the platforms' geoms do not overlap in the home pose; every walk of docs/walking.md
             passes with it). ``false`` reproduces figures measured before 2026-12-17.
         actuators: ideal or realistic joint servos.
+        peg: a peg held in a hand (:mod:`conductor.props`), or none.
     """
 
     terrain: Terrain = field(default_factory=Terrain)
@@ -219,6 +221,7 @@ class World:
     payloads: list[Payload] = field(default_factory=list)
     self_collision: bool = True
     actuators: Actuators = field(default_factory=Actuators)
+    peg: HeldPeg | None = None
 
     def push_schedule(self) -> list[Push]:
         """Every push of the run, the listed and the random ones, in time order."""

@@ -12,6 +12,7 @@ from conductor.world import World
 from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.gains import JointGains, PdController, check_stable
 from conductor_drivers.sim.pushes import PushPlayer
+from conductor_drivers.sim.spawn import highest_ground_under_soles
 
 #: Accepted physics rates [Hz]; the default gains are stable down to the minimum.
 MIN_PHYSICS_RATE = 200.0
@@ -56,12 +57,16 @@ class SimWorld(abc.ABC):
         the pelvis is ``home_base_height`` above that point along the ground
         normal, so on a slope the robot starts perpendicular to the incline.
         Where the ground differs under the two soles (a plate under one foot), the
-        higher carries the robot and the other foot hangs above the lower ground.
+        higher carries the robot and the other foot hangs above the lower ground; on
+        ``boxes`` terrain that is the highest box anywhere under either sole
+        (:func:`~conductor_drivers.sim.spawn.highest_ground_under_soles`: a plate under the toes).
         """
         terrain = self.world.terrain
         hip_y = self.platform.legs.hip_y
         ground = max(terrain.height_at(0.0, 0.0), terrain.height_at(0.0, hip_y), terrain.height_at(0.0, -hip_y))
         on_slope = terrain.kind == "slope" and ground > 0.0
+        if terrain.kind == "boxes":
+            ground = highest_ground_under_soles(terrain, self.platform)
         pitch = -math.radians(terrain.slope_deg) if on_slope else 0.0
         height = self.platform.home_base_height
         position = np.array([height * math.sin(pitch), 0.0, ground + height * math.cos(pitch)])

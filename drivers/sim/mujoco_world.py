@@ -11,7 +11,8 @@ Model edits made with :class:`mujoco.MjSpec` before compiling:
   framequat/gyro/accelerometer at IMU sites, a camera at camera links;
 - the ground plane and the boxes of :func:`~conductor_drivers.sim.terrain.terrain_solids`
   (geom group 2, with contact priority so the terrain's friction and contact
-  dimension apply).
+  dimension apply);
+- the held peg of ``world.peg`` (:mod:`~conductor_drivers.sim.props`).
 
 Fixed URDF links stay bodies (``fusestatic`` off), so an F/T site measures the
 wrench transmitted by the joint just above its link (for a foot: the weld of
@@ -37,6 +38,7 @@ from conductor.rotations import rpy_from_quat
 from conductor.world import World
 from conductor_drivers.sim.base_world import SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.props import add_peg, peg_tip
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
 
@@ -116,6 +118,8 @@ class MujocoWorld(SimWorld):
             body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.5 * v for v in payload.size], contype=0,
                           conaffinity=0, mass=0.0, rgba=[0.8, 0.2, 0.1, 1.0])
         self._add_terrain(spec, terrain.friction)
+        if self.world.peg is not None:
+            add_peg(spec, self.world.peg)
         return spec
 
     def _body(self, spec: mujoco.MjSpec, link: str):
@@ -264,6 +268,10 @@ class MujocoWorld(SimWorld):
             push_force=self.pushes.force.copy(),
             push_impulse=self.pushes.impulse,
         )
+
+    def peg_tip(self) -> np.ndarray:
+        """The held peg's tip in the world [m] (``world.peg`` must be set)."""
+        return peg_tip(self.model, self.data)
 
     def ground_height(self, x: float, y: float) -> float:
         """Terrain height [m] under (x, y) from a downward ray that sees terrain geoms only."""

@@ -62,6 +62,7 @@ from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
 from conductor.world import World
 from conductor_drivers.sim.base_world import SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import FRICTION_SPEED, SERVO_FREQUENCY, JointGains
+from conductor_drivers.sim.props import reject_peg
 from conductor_drivers.sim.pybullet_bodies import PybulletBodies
 from conductor_drivers.sim.terrain import terrain_solids
 from conductor_drivers.sim.world import Truth
@@ -105,6 +106,7 @@ class PybulletWorld(PybulletBodies, SimWorld):
         solver_iterations: int = 50,
     ):
         super().__init__(platform, world, physics_rate, gains)
+        reject_peg(self.world, "pybullet")
         self.solver_iterations = solver_iterations
         self.client = p.connect(p.DIRECT)
         try:

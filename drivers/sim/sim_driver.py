@@ -25,6 +25,7 @@ from conductor.world import World
 from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.base_world import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, SimWorld
 from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.props import peg_variables
 from conductor_drivers.sim.sensor_models import SensorModels, SensorPipeline
 
 #: Ground-truth variables every simulator driver fills, and their units.
@@ -100,12 +101,12 @@ class SimDriver(Driver[SimOptionsT]):
         self._wall_time = 0.0  # wall time spent stepping [s]
 
     def extra_variables(self) -> list[Variable]:
-        """The ``truth.*`` variables (units: m, rad, N)."""
-        return list(TRUTH_VARIABLES)
+        """The ``truth.*`` variables (units: m, rad, N), with the peg's when the world holds one."""
+        return list(TRUTH_VARIABLES) + peg_variables(self.context.world)
 
     def provides(self) -> list[str]:
         """Joint, F/T, IMU patterns and the ``truth.*`` variables."""
-        return super().provides() + [v.name for v in TRUTH_VARIABLES]
+        return super().provides() + [v.name for v in self.extra_variables()]
 
     def _configure(self) -> None:
         """Build the simulated robot standing in the configured terrain; nothing moves."""
@@ -147,6 +148,8 @@ class SimDriver(Driver[SimOptionsT]):
         )
         for variable, value in zip(TRUTH_VARIABLES, values):
             state[variable.name] = value
+        if self.context.world is not None and self.context.world.peg is not None:
+            state.assign("truth.peg.tip.[xyz]", world.peg_tip())
 
     def _send_targets(self, cmd: np.ndarray) -> None:
         """PD targets, then one control period of physics."""
