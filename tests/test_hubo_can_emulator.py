@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
-from hubo_can_fixtures import RawClient, fake_robot
+from hubo_can_fixtures import RawClient, driven, fake_robot
 
 from conductor_drivers.hubo_can import codec, commands
 from conductor_drivers.hubo_can.emulator.faults import Fault, parse_fault
-from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, FrameError
+from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, REF_BASE, FrameError
 
 
 @pytest.fixture
@@ -179,3 +181,34 @@ def test_table_must_cover_platform(drc_emulator):
     with pytest.raises(ValueError, match="joints without a board"):
         HuboCanEmulator(load_platform("hubo2"), drc_emulator.table, [None, None])
     assert np.all(np.isfinite(drc_emulator.emulator.joint_state()[0]))
+
+
+def delay_references(robot, bus: int, seconds: float) -> None:
+    """Hold every reference frame the emulator receives on ``bus`` for ``seconds`` before serving it."""
+    channel = robot.emulator.buses[bus]
+    receive = channel.recv
+
+    def late(timeout=None):
+        msg = receive(timeout)
+        if msg is not None and REF_BASE <= msg.arbitration_id < REF_BASE + 0x30:
+            time.sleep(seconds)
+        return msg
+
+    channel.recv = late
+
+
+def test_bring_up_steps_the_same_whichever_bus_thread_runs_first():
+    """Activation sends every board its reference, then "controller on": one lockstep step, on every route.
+
+    Bus 1's references are held back, so bus 0 handles its "controller on" first (the order a loaded
+    machine may pick); the in-memory pair handles every frame in send order.
+    """
+    steps = {}
+    with driven("drc_hubo", activate=False, memory=True) as (driver, _, robot):
+        driver.activate()
+        steps["memory"] = robot.boards.cycles
+    with driven("drc_hubo", activate=False) as (driver, _, robot):
+        delay_references(robot, 1, 0.05)
+        driver.activate()
+        steps["threaded, bus 1 late"] = robot.boards.cycles
+    assert steps == {"memory": 1, "threaded, bus 1 late": 1}

@@ -77,3 +77,35 @@ def socketcan_available(channel: str = "vcan0") -> tuple[bool, str]:
         except OSError as exc:
             return False, f"no CAN interface {channel!r} (e.g. `ip link add dev {channel} type vcan`): {exc}"
     return True, f"SocketCAN interface {channel} is up"
+
+
+class TransportLost(Exception):
+    """A bus's transport failed: its receive thread died or a send was refused (a dead socket, adapter gone).
+
+    Raised by a frame link (the driver's python-can link, or the emulator's
+    in-memory pair simulating it) for the driver's bus I/O to name the bus.
+
+    Args:
+        bus: 0 or 1.
+        detail: what failed, e.g. ``"receive: ConnectionResetError: [Errno 104] ..."``.
+    """
+
+    def __init__(self, bus: int, detail: str):
+        super().__init__(f"bus {bus}: {detail}")
+        self.bus = bus
+        self.detail = detail
+
+
+def shut_down(bus: can.BusABC) -> str | None:
+    """Shut ``bus`` down; never raises. Returns what went wrong, or None.
+
+    A remote bus whose hub died fails its close handshake (``OSError``); it is
+    then marked shut down anyway (``can.BusABC.shutdown``) so python-can does not
+    retry the handshake when the object is collected.
+    """
+    try:
+        bus.shutdown()
+        return None
+    except Exception as exc:  # python-can interfaces raise their own errors, OSError on a dead socket
+        can.BusABC.shutdown(bus)
+        return f"{type(exc).__name__}: {exc}"

@@ -11,11 +11,16 @@ waiting for a cycle.
 Time: in **lockstep** the backend advances one control period per reference
 cycle, i.e. once every board whose controller is on (every board, while none
 is on) has a reference not yet stepped (references are counted per board, so
-two rounds make two steps). A data request (encoder, current, F/T, IMU) that
-arrives while a cycle is partly received waits for the step (the caller's
-``wait_for_cycle``), so the driver reads the state after its last references;
-after ``defer_timeout`` the caller closes the cycle without the missing
-references. In **real time** the caller steps every period. Either way each
+two rounds make two steps). A data request (encoder, current, F/T, IMU) or a
+command that changes which boards run (controller on or off, driver, initialize)
+that arrives while a cycle is partly received waits for the step (the caller's
+``wait_for_cycle``): the driver reads the state after its last references, and
+the cycle is judged by the boards that ran when its references were sent. The
+threaded server serves each bus in its own thread, so without that wait the
+bring-up references (sent to every board, then "controller on") made a step
+only when bus 1 handled its references before bus 0 handled "controller on",
+and runs differed in the 4th digit. After ``defer_timeout`` the caller closes
+the cycle without the missing references. In **real time** the caller steps every period. Either way each
 step closes a cycle of the per-bus :class:`~conductor_drivers.hubo_can.busload.BusMeter`.
 """
 
@@ -33,7 +38,20 @@ from conductor.platform import Platform
 from conductor_drivers.emulation.backend import FirstOrderJoints, JointBackend
 from conductor_drivers.hubo_can.busload import BusMeter
 from conductor_drivers.hubo_can.commands import Cmd, decode_command
-from conductor_drivers.hubo_can.frame import CMD_ID, REF_BASE, SENSOR_REQUEST_ID, Frame, FrameError
+from conductor_drivers.hubo_can.frame import (
+    CMD_ID,
+    CURRENT_BASE,
+    ENC_BASE,
+    FT_BASE,
+    IMU_BASE,
+    INFO_BASE,
+    REF_BASE,
+    SENSOR_BOARD_MIN_BNO,
+    SENSOR_REQUEST_ID,
+    STATUS_BASE,
+    Frame,
+    FrameError,
+)
 from conductor_platforms.hubo_can_boards import HuboCanTable
 
 from .backend import Joints
@@ -83,7 +101,9 @@ class Boards:
         cycles: steps taken.
         incomplete_cycles: cycles closed without every reference.
         bad_frames: frames that did not decode.
-        silent, garbled, bus_off: boards (buses) under those faults.
+        silent, bus_off: boards (buses) under those faults.
+        garbled: board → probability each of its replies is garbled.
+        muted: (board, reply kind) pairs never sent.
     """
 
     def __init__(self, platform: Platform, table: HuboCanTable, backend: JointBackend | None = None,
@@ -117,7 +137,8 @@ class Boards:
         self.incomplete_cycles = 0
         self.bad_frames = 0
         self.silent: set[str] = set()
-        self.garbled: set[str] = set()
+        self.garbled: dict[str, float] = {}
+        self.muted: set[tuple[str, str]] = set()
         self.bus_off: set[int] = set()
         self._rng = random.Random(self.config.seed)
         self._pending: Counter[str] = Counter()  # references received per running board, not yet stepped
@@ -143,8 +164,11 @@ class Boards:
             return []
         if source in self.silent or bus in self.bus_off:
             return []
+        if self.muted:
+            replies = [r for r in replies if (source, reply_kind(r)) not in self.muted]
         if source in self.garbled:
-            replies = [self._garble(r) for r in replies]
+            rate = self.garbled[source]
+            replies = [self._garble(r) if self._rng.random() < rate else r for r in replies]
         for reply in replies:
             self.meters[bus].add(reply)
         return replies
@@ -169,7 +193,7 @@ class Boards:
         if can_id not in (CMD_ID, SENSOR_REQUEST_ID):
             return None, []
         cmd = decode_command(frame)
-        defer = self.config.lockstep and (can_id == SENSOR_REQUEST_ID or cmd.code in _DATA_REQUESTS)
+        defer = self.config.lockstep and (can_id == SENSOR_REQUEST_ID or cmd.code in _DATA_REQUESTS + _RUN_CHANGES)
         if can_id == SENSOR_REQUEST_ID:
             sensor = self._sensor_by_sbno[bus].get(cmd.target)
             if sensor is None:
@@ -239,12 +263,15 @@ class Boards:
             self._notices.append(fault.bus)
             return
         board = self.motors.get(fault.board)
-        if board is None and fault.board not in self.sensors:
+        power = fault.board == "power" and self.power is not None
+        if board is None and fault.board not in self.sensors and not power:
             raise ValueError(f"{self.table.robot} has no board {fault.board!r}")
-        if fault.kind == "silent":
+        if fault.kind == "mute":
+            self.muted.add((fault.board, fault.reply))
+        elif fault.kind == "silent":
             self.silent.add(fault.board)
         elif fault.kind == "garble":
-            self.garbled.add(fault.board)
+            self.garbled[fault.board] = fault.rate
         elif board is None:
             raise ValueError(f"{fault.kind} fault needs a motor board, {fault.board!r} is a sensor board")
         elif fault.kind == "encoder_jump":
@@ -264,6 +291,7 @@ class Boards:
         """Remove every injected and scheduled fault."""
         self.silent.clear()
         self.garbled.clear()
+        self.muted.clear()
         self.bus_off.clear()
         self._scheduled.clear()
         for board in self.motors.values():
@@ -295,3 +323,19 @@ class Boards:
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The backend's (positions, velocities, torques)."""
         return self.backend.joint_state()
+
+
+#: Reply kinds by the first CAN id of their range (:mod:`~conductor_drivers.hubo_can.frame`), highest first.
+_REPLY_RANGES = ((CURRENT_BASE, "current"), (INFO_BASE, "info"), (STATUS_BASE, "status"), (ENC_BASE, "encoder"),
+                 (IMU_BASE, "imu"), (FT_BASE, "ft"))
+
+
+def reply_kind(frame: Frame) -> str:
+    """What a reply frame carries, from its id: ``info``, ``current``, ``status``, ``encoder``, ``imu``, ``ft``.
+
+    A sensor board's info reply (0x190 + BNO + 0x80) lies above the current
+    range; the power board's reading (0x6E) counts as ``encoder``.
+    """
+    if frame.can_id >= INFO_BASE + 0x80 + SENSOR_BOARD_MIN_BNO:
+        return "info"
+    return next(kind for base, kind in _REPLY_RANGES if frame.can_id >= base)

@@ -12,6 +12,12 @@ deterministically, instantly and with no thread. A lockstep data request that
 finds a reference cycle partly received waits ``defer_timeout`` of fake time,
 then the cycle is closed without the missing references, as the threaded
 server does when the references never come. Lockstep only.
+
+Two failures of the route itself can be simulated: a route that does not
+forward error frames (``forward_error_frames=False``: a bus-off then shows only
+as silence), and a transport that dies (:meth:`BoardsLink.lose_transport`: as
+when the remote hub's process is killed, sends to the bus fail and the receive
+side reports the failure once).
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import can
 from conductor_drivers.emulation.clock import FakeClock, OnFakeClock
 from conductor_drivers.hubo_can.busload import frame_bits
 from conductor_drivers.hubo_can.frame import Frame, FrameError
+from conductor_drivers.hubo_can.transport import TransportLost
 
 from .boards import Boards
 from .faults import Fault, bus_off_message
@@ -35,17 +42,22 @@ class BoardsLink(OnFakeClock):
     Args:
         boards: the emulated boards (their config must be lockstep).
         clock: shared fake time.
+        forward_error_frames: False for a route that drops error frames.
 
     Attributes:
         sent: frames handed to the boards, per bus.
+        lost: per bus, why its simulated transport failed (None while it works).
     """
 
-    def __init__(self, boards: Boards, clock: FakeClock | None = None):
+    def __init__(self, boards: Boards, clock: FakeClock | None = None, forward_error_frames: bool = True):
         if not boards.config.lockstep:
             raise ValueError("the in-memory bus pair runs lockstep emulators only")
         self.boards = boards
         self.clock = clock or FakeClock()
+        self.forward_error_frames = forward_error_frames
         self.sent = [0, 0]
+        self.lost: list[str | None] = [None, None]
+        self._unreported: list[int] = []  # buses whose loss the receive side has not reported yet
         self._bit_time = 1.0 / boards.table.bitrate
         self._line_free = [0.0, 0.0]  # when each bus is next idle [s]
         self._inbox: list[tuple[float, int, int, can.Message]] = []  # heap of (arrival, seq, bus, message)
@@ -53,6 +65,8 @@ class BoardsLink(OnFakeClock):
 
     def send(self, bus: int, message: can.Message) -> None:
         """Hand ``message`` to the boards; queue their replies (and any bus-off error frame)."""
+        if self.lost[bus] is not None:
+            raise TransportLost(bus, f"send: {self.lost[bus]}")
         if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
             return
         try:
@@ -71,8 +85,19 @@ class BoardsLink(OnFakeClock):
         self.boards.inject(fault)
         self._announce()
 
+    def lose_transport(self, bus: int, detail: str = "ConnectionResetError: [Errno 104] Connection reset by peer"
+                       ) -> None:
+        """Simulate the transport of ``bus`` dying now: its pending replies are lost, sends fail from now on."""
+        self.lost[bus] = detail
+        self._unreported.append(bus)
+        self._inbox = [item for item in self._inbox if item[2] != bus]
+        heapq.heapify(self._inbox)
+
     def receive(self, deadline: float) -> tuple[int, can.Message] | None:
         """The next (bus, message) arrived by ``deadline`` (advancing the clock to it), else None at the deadline."""
+        if self._unreported:
+            bus = self._unreported.pop(0)
+            raise TransportLost(bus, f"receive: {self.lost[bus]}")
         if not self._inbox or self._inbox[0][0] > deadline:
             self.clock.advance_to(deadline)
             return None
@@ -91,7 +116,8 @@ class BoardsLink(OnFakeClock):
 
     def _announce(self) -> None:
         for bus in self.boards.take_notices():
-            self._deliver(self.clock.now(), bus, bus_off_message())
+            if self.forward_error_frames:
+                self._deliver(self.clock.now(), bus, bus_off_message())
 
     def _wait_for_cycle(self) -> None:
         self.clock.sleep(self.boards.config.defer_timeout)
