@@ -3,8 +3,10 @@
 # then
 #   conductor run configs/drc_hubo_can.yaml scripts/walk.py
 # On the robot: interface socketcan, channels [can0, can1], loop.clock wall.
-# Polling rates keep each bus at or below 60 % load at 200 Hz (measured: driver metrics and bench/can.py):
-# F/T and IMU at 100 Hz, upper-body encoders at 100 Hz, one status per bus every 4 cycles.
+# The poll schedule keeps every 200 Hz cycle of each bus within 60 % of its bit times with worst-case stuffing
+# (docs/full-size-tier.md, "Frame budget"): encoders, F/T and IMU at 100 Hz, staggered; one board's status
+# per bus every cycle, so JAM, BIG or a controller that switched itself off shows within 9 cycles (45 ms);
+# currents where a cycle has room, each board at most every 20 cycles.
 platform: drc_hubo
 driver:
   name: hubo_can
@@ -13,9 +15,10 @@ driver:
     channels: ["ws://127.0.0.1:54701/", "ws://127.0.0.1:54702/"]
     ft_divider: 2
     imu_divider: 2
-    encoder_divider: [1, 2]
-    status_divider: 4
-    current_divider: 100
+    encoder_divider: [2, 2]
+    status_divider: 1
+    current_divider: 20
+    bus_budget: 0.6
 loop:
   rate: 200
   clock: lockstep

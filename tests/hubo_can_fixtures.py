@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,19 +171,23 @@ def on_link(driver: Driver, link: FrameLink) -> Driver:
 
 @contextlib.contextmanager
 def driven(platform_name: str = "drc_hubo", safe_mode: str = "torque_off", backend=None, activate: bool = True,
-           memory: bool = False, period: float = 0.005, **options) -> Iterator[tuple[HuboCanDriver, State, Any]]:
+           memory: bool = False, period: float = 0.005, faults: Sequence[Fault] = (),
+           **options) -> Iterator[tuple[HuboCanDriver, State, Any]]:
     """A configured (and active) ``hubo_can`` driver on fresh emulated boards, its first-read state, the robot.
 
     Args:
         backend: ``backend(platform_name)`` makes the joint backend (default: first-order joints).
         memory: the boards on the in-memory bus pair and a fake clock (a :class:`FakeRobot`) rather than
             the threaded emulator on python-can virtual buses (an :class:`EmulatedRobot`).
+        faults: injected before the driver configures.
         options: :class:`HuboCanOptions` fields.
     """
     joints = backend(platform_name) if backend else None
     route = (contextlib.nullcontext(fake_robot(platform_name, backend=joints, period=period)) if memory
              else running_emulator(platform_name, backend=joints, period=period))
     with route as robot:
+        for fault in faults:
+            robot.inject(fault)
         opts = HuboCanOptions(interface="virtual", channels=FAKE_CHANNELS if memory else robot.channels, **options)
         driver = HuboCanDriver(robot.platform, opts, DriverContext(period, True, safe_mode=safe_mode))
         if memory:

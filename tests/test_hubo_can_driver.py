@@ -45,13 +45,16 @@ def test_configure_names_the_board_that_does_not_answer():
     with running_emulator("drc_hubo") as robot:
         robot.emulator.inject(Fault("silent", board="JMC5"))
         driver = HuboCanDriver(robot.platform, HuboCanOptions(interface="virtual", channels=robot.channels,
-                                                               bringup_timeout=0.2), DriverContext(PERIOD, True))
+                                                               bringup_timeout=0.2, lockstep_reply_timeout=0.2),
+                               DriverContext(PERIOD, True))
         try:
-            with pytest.raises(DriverError, match="no answer to initialize") as info:
+            with pytest.raises(DriverError, match=r"no reply within 200.0 ms \(JMC5: no encoder/status\)") as info:
                 driver.configure()
             fault = info.value
             assert (fault.kind, fault.device, fault.ids, fault.joints) == (
                 "device_missing", "board JMC5 on bus 0", (5,), ("LHP",))
+            assert driver.bringup_warnings == ["board JMC5 on bus 0: no board-info reply to initialize within "
+                                               "0.20 s (tolerated; its data replies are checked instead)"]
             assert "conductor emulate hubo-can --platform drc_hubo" in fault.hint
         finally:
             driver.close()
@@ -163,7 +166,7 @@ def test_frame_budget_and_bus_load_match_the_emulator():
             frames = sum(2 if bm.board.kind == "5ch" else 1 for bm in boards)
             closed = driver.io.meters[bus].cycles  # the last read's cycle is still open
             assert kinds["reference"] == frames * 100 / closed
-            assert kinds["encoder"] == frames * 100 / closed
+            assert kinds["encoder"] == frames * 50 / closed  # every other cycle (encoder_divider 2)
             assert 0.3 < metrics["buses"][bus]["load"] < 1.0
         assert emulator.boards.incomplete_cycles == 0 and emulator.boards.cycles == 100
         assert metrics["timeouts"] == 0

@@ -1,10 +1,12 @@
 """Faults injected through the emulator: detected in the cycle that shows them, named by field, made safe.
 
 Each case injects one fault between two control cycles (after ``write``, before
-``read``), then counts the cycles until the driver raises. A missing reply, a
-garbled frame, an encoder jump and a bus-off show in the very next read. A
-status flag shows when the board's status is next polled (round robin, one
-board per bus per cycle): within as many cycles as the bus has boards. These
+``read``), then counts the cycles until the driver raises. A bus-off shows in
+the very next read; a missing reply, a garbled frame and an encoder jump when
+the board's encoders are next read (every other cycle, the driver's default
+``encoder_divider``). A status flag shows when the board's status is next
+polled (round robin, one board per bus per cycle): within as many cycles as
+the bus has boards, 9 on DRC-Hubo's bus 0, inside the 10 cycles (50 ms) asked. These
 run on the in-memory bus pair and a fake clock (deterministic: the same cycle
 every run). Afterwards ``safe_state`` must leave every reachable controller
 off, and an end-to-end run on the threaded emulator must end ``driver_fault``
@@ -25,10 +27,10 @@ from conductor_drivers.hubo_can.emulator.faults import parse_fault
 
 CASES = {
     # fault text, (kind, device, joints named), text the message must hold, cycles allowed until detection
-    "silent": ("silent:JMC6", ("no_reply", "board JMC6 on bus 0", ("LKN",)), "no reply within", 1),
-    "garbled": ("garble:JMC9", ("corrupt_reply", "board JMC9 on bus 1 (memory1)", ("RSY", "REB")), "garbled frame", 1),
+    "silent": ("silent:JMC6", ("no_reply", "board JMC6 on bus 0", ("LKN",)), "no reply within", 2),
+    "garbled": ("garble:JMC9", ("corrupt_reply", "board JMC9 on bus 1 (memory1)", ("RSY", "REB")), "garbled frame", 2),
     "encoder_jump": ("encoder_jump:JMC3:1:200000", ("encoder_jump", "board JMC3 on bus 0", ("RAR",)),
-                     "channel 1", 1),
+                     "channel 1", 2),
     "jam": ("status:JMC7:0:jam", ("status", "board JMC7 on bus 0", ("LAP",)), "reports JAM on channel 0", 9),
     "big_error": ("status:EJMC1:1:big", ("status", "board EJMC1 on bus 1", ("LWP",)), "reports BIG on channel 1", 8),
     "bus_off": ("bus_off:1", ("bus_off", "bus 1 (memory1)", None), "is bus-off", 1),
@@ -73,8 +75,10 @@ def test_hold_after_fault_keeps_pose():
             driver.write(state)
             driver.read(state)
         held = state.view("joint.*.pos").copy()
-        robot.inject(parse_fault("encoder_jump:JMC0:0:90000"))
+        robot.inject(parse_fault("encoder_jump:JMC0:0:200000"))  # 1.26 rad, over 2 cycles' 0.35 rad each
         with pytest.raises(DriverError, match="RHY") as info:
+            driver.read(state)  # JMC0's encoders are read every other cycle
+            driver.write(state)
             driver.read(state)
         assert info.value.kind == "encoder_jump"
         driver.safe_state()

@@ -1,7 +1,27 @@
-"""Board bring-up: initialize → home → controller on, each step with a timeout.
+"""Board bring-up: initialize → check → home → controller on, each step with a timeout.
+
+What each board kind must answer (a board that sends something else is not
+refused for it; the run's summary lists every warning under
+``driver_metrics.bringup_warnings``):
+
+- motor board (JMC, EJMC): its encoder reply(ies) and status reply are
+  required; a missing board-info reply to ``initialize`` and a missing current
+  reply are tolerated (its currents are then never polled and its
+  ``joint.*.tau`` stays NaN);
+- F/T and IMU board: its sensor reply is required, the board-info reply tolerated;
+- power board: nothing is required (the driver does not read it), the
+  board-info reply tolerated.
+
+hubo-ach sent ``initialize`` to every board and went on whatever came back,
+so a board's info reply proves little; the data the driver reads every cycle
+proves the board is there.
 
 - :func:`initialize`: every motor board, the driver's sensor boards and the
-  power board must answer ``initialize`` with their board info.
+  power board get ``initialize``; the boards that do not answer with their
+  board info are returned as warnings.
+- :func:`check_present`: one read of every board's encoders and status and of
+  every sensor board; a board that answers none of it is ``device_missing``.
+- :func:`probe_currents`: the boards that do not answer a current request.
 - :func:`home`: boards whose channels do not report HME = 6 get the homing
   command; their status is polled until every channel is homed, one fails
   (HME 0xD–0xF) or the timeout passes. 3- and 5-channel boards do not report a
@@ -25,8 +45,8 @@ POLL_INTERVAL = 0.01
 
 
 def initialize(io: BusIO, table: HuboCanTable, maps: list[BoardMap], sensors: list[SensorBoard],
-               timeout: float, hint: str | None = None) -> None:
-    """Initialize every board and check each answers within ``timeout`` seconds (``hint``: what to check)."""
+               timeout: float) -> list[str]:
+    """Initialize every board; a warning per board whose board info did not come within ``timeout`` [s]."""
     expected = set()
     for bm in maps:
         io.send(bm.board.bus, commands.initialize(bm.board.bno), "bringup")
@@ -38,16 +58,32 @@ def initialize(io: BusIO, table: HuboCanTable, maps: list[BoardMap], sensors: li
         io.send(table.power_bus, commands.initialize(table.power_board), "bringup")
         expected.add(("info", "power", 0))
     result = io.collect(expected, timeout, "bringup")
-    if result.missing:
-        names = {m[1] for m in result.missing}
-        boards = [bm for bm in maps if bm.board.name in names]
-        described = [f"{bm.board.name} on bus {bm.board.bus}" for bm in boards]
-        described += [f"{s.kind} board {s.sensor} on bus {s.bus}" for s in sensors if s.sensor in names]
-        described += [f"power board on bus {table.power_bus}"] if "power" in names else []
-        raise DriverError.device_missing(
-            f"board{'s' if len(described) > 1 else ''} {', '.join(described)}",
-            f"no answer to initialize within {timeout:.2f} s", ids=[bm.board.bno for bm in boards],
-            joints=[j.joint for bm in boards for j, _ in bm.joints], hint=hint)
+    names = {m[1] for m in result.missing}
+    described = [f"board {bm.board.name} on bus {bm.board.bus}" for bm in maps if bm.board.name in names]
+    described += [f"{s.kind} board {s.sensor} on bus {s.bus}" for s in sensors if s.sensor in names]
+    described += [f"power board on bus {table.power_bus}"] if "power" in names else []
+    return [f"{what}: no board-info reply to initialize within {timeout:.2f} s (tolerated; its data replies are "
+            "checked instead)" for what in described]
+
+
+def check_present(poller: Poller, maps: list[BoardMap], ft: list[SensorBoard], imu: list[SensorBoard],
+                  timeout: float, hint: str | None = None) -> None:
+    """Read every board's encoders and status and every sensor board once; ``device_missing`` naming the silent."""
+    try:
+        poller.exchange(timeout=timeout, ft=ft, imu=imu, status=maps)
+    except DriverError as exc:
+        if exc.kind != "no_reply":
+            raise
+        raise DriverError.device_missing(exc.device, exc.what, ids=exc.ids, joints=exc.joints, hint=hint) from exc
+
+
+def probe_currents(poller: Poller, maps: list[BoardMap], timeout: float) -> tuple[list[BoardMap], list[str]]:
+    """Ask every board for its currents once: (the boards that did not answer, a warning for each)."""
+    silent = poller.exchange_optional(timeout=timeout, currents=maps)
+    missing = [bm for bm in maps if bm.board.name in silent]
+    return missing, [f"board {bm.board.name} on bus {bm.board.bus}: no current reply within {timeout:.2f} s "
+                     f"(tolerated; its currents are not polled, joint.*.tau of {bm.joint_names} stays NaN)"
+                     for bm in missing]
 
 
 def _statuses(poller: Poller, boards: list[BoardMap], timeout: float) -> dict[str, list]:

@@ -9,6 +9,11 @@ than one per board (the boards answer within 180 µs; a Python thread cannot
 poll that tightly). Every frame sent and received is counted by a per-bus
 :class:`~conductor_drivers.hubo_can.busload.BusMeter` under a category, which
 gives the per-cycle frame budget.
+
+A bus is *down* once it reported bus-off, its transport failed, or it fell
+silent as a whole (:meth:`BusIO.mark_down`); a later send to it raises at once
+rather than vanishing, so the e-stop reports the controller-off frames that
+could not reach its boards.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from conductor_drivers.hubo_can.busload import BusMeter
 from conductor_drivers.hubo_can.decoder import Reply, ReplyDecoder
 from conductor_drivers.hubo_can.frame import CAN_ERR_BUSOFF, Frame, FrameError
 from conductor_drivers.hubo_can.link import FrameLink
+from conductor_drivers.hubo_can.transport import TransportLost
 from conductor_platforms.hubo_can_boards import HuboCanTable
 
 #: A reply is identified by (kind, source, first channel); first channel is 0 except 5-channel encoder part 1.
@@ -44,11 +50,13 @@ class Exchange:
         replies: replies by key, the last one if a key came twice.
         missing: expected keys that did not arrive.
         latency: time from the call to the last expected reply [s].
+        heard: buses any frame arrived on during the collect.
     """
 
     replies: dict[ReplyKey, Reply]
     missing: set[ReplyKey]
     latency: float
+    heard: set[int]
 
 
 class BusIO:
@@ -69,10 +77,21 @@ class BusIO:
         self.decoders = [ReplyDecoder(table, bus) for bus in range(len(self.names))]
         self.unexpected = 0
         self.error_frames = 0
+        #: Why each bus is down (None while it works), see :meth:`mark_down`.
+        self.down: list[str | None] = [None] * len(self.names)
 
-    def close(self) -> None:
-        """Release the link (stops its threads, shuts the buses down)."""
-        self.link.close()
+    def close(self) -> list[str]:
+        """Release the link (stops its threads, shuts the buses down); never raises, returns what failed."""
+        return list(self.link.close() or [])
+
+    def bus_name(self, bus: int) -> str:
+        """``"bus 0 (can0)"``, for messages."""
+        return f"bus {bus} ({self.names[bus]})"
+
+    def mark_down(self, bus: int, why: str) -> None:
+        """Remember that ``bus`` is unusable (the first reason is kept)."""
+        if self.down[bus] is None:
+            self.down[bus] = why
 
     def on_bus(self, bus: int) -> tuple[list[str], list[str]]:
         """The boards on ``bus`` and their joints, for messages."""
@@ -80,22 +99,40 @@ class BusIO:
         return boards, [j.joint for j in self.table.joints if j.board in boards]
 
     def send(self, bus: int, frame: Frame, category: str) -> None:
-        """Send ``frame`` on ``bus``; a failed send raises :class:`DriverError` (``transport_lost``) naming the bus."""
+        """Send ``frame`` on ``bus``.
+
+        Raises:
+            DriverError: ``transport_lost`` naming the bus when the send fails or
+                the bus is down (:attr:`down`): the frame did not reach the boards.
+        """
+        if self.down[bus] is not None:
+            raise self._lost(bus, f"{frame} not sent: the bus is down ({self.down[bus]})")
         try:
             self.link.send(bus, can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False))
-        except can.CanError as exc:
-            boards, joints = self.on_bus(bus)
-            raise DriverError.transport_lost(f"bus {bus} ({self.names[bus]})", f"send of {frame}: {exc}",
-                                             joints=joints) from exc
+        except (TransportLost, can.CanError) as exc:
+            self.mark_down(bus, f"transport lost: {exc}")
+            raise self._lost(bus, f"send of {frame}: {exc}") from exc
         self.meters[bus].add(frame)
         self.categories[bus][category] += 1
+
+    def _lost(self, bus: int, detail: str) -> DriverError:
+        _, joints = self.on_bus(bus)
+        return DriverError.transport_lost(self.bus_name(bus), detail, joints=joints)
+
+    def _receive(self, deadline: float) -> tuple[int, can.Message] | None:
+        """The link's next message; a failed transport raises ``transport_lost`` naming its bus."""
+        try:
+            return self.link.receive(deadline)
+        except TransportLost as exc:
+            self.mark_down(exc.bus, f"transport lost: {exc.detail}")
+            raise self._lost(exc.bus, exc.detail) from exc
 
     def drain(self) -> None:
         """Drop replies that arrived after their exchange ended (counted as unexpected).
 
         Error frames are not dropped: a bus-off that arrived between two exchanges raises here.
         """
-        while (item := self.link.receive(self.link.now())) is not None:
+        while (item := self._receive(self.link.now())) is not None:
             bus, msg = item
             if msg.is_error_frame:
                 self._error_frame(bus, msg)
@@ -114,13 +151,15 @@ class BusIO:
         start = link.now()
         deadline = start + timeout
         replies: dict[ReplyKey, Reply] = {}
+        heard: set[int] = set()
         latency = 0.0
         while not expected <= replies.keys():
             if link.now() >= deadline:
                 break
-            item = link.receive(deadline)
+            item = self._receive(deadline)
             if item is None:
                 break
+            heard.add(item[0])
             reply = self._decode(*item, category)
             if reply is None:
                 continue
@@ -128,7 +167,7 @@ class BusIO:
             replies[key] = reply
             if key in expected:
                 latency = link.now() - start
-        return Exchange(replies, expected - replies.keys(), latency)
+        return Exchange(replies, expected - replies.keys(), latency, heard)
 
     def _account(self, bus: int, msg: can.Message) -> Frame | None:
         if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or msg.dlc > 8:
@@ -142,7 +181,8 @@ class BusIO:
         self.error_frames += 1
         if msg.arbitration_id & CAN_ERR_BUSOFF:
             boards, joints = self.on_bus(bus)
-            raise DriverError.bus_off(f"bus {bus} ({self.names[bus]})", f"error frame 0x{msg.arbitration_id:03X}; "
+            self.mark_down(bus, "bus-off")
+            raise DriverError.bus_off(self.bus_name(bus), f"error frame 0x{msg.arbitration_id:03X}; "
                                       f"unreachable boards {' '.join(boards)}", joints=joints)
 
     def _decode(self, bus: int, msg: can.Message, category: str) -> Reply | None:
@@ -159,7 +199,7 @@ class BusIO:
         except FrameError as exc:
             source = self.decoders[bus].source(frame.can_id)
             raise DriverError.corrupt_reply(
-                f"board {source} on bus {bus} ({self.names[bus]})", f"(garbled frame 0x{frame.can_id:03X}: {exc})",
+                f"board {source} on {self.bus_name(bus)}", f"(garbled frame 0x{frame.can_id:03X}: {exc})",
                 ids=[b.bno for b in self.table.boards if b.name == source],
                 joints=[j.joint for j in self.table.joints if j.board == source],
             ) from exc

@@ -113,6 +113,7 @@ class BusMeter:
         worst_bits: bits with worst-case stuffing.
         cycles: cycles closed with :meth:`end_cycle`.
         peak_cycle_bits: most exact bits in one cycle.
+        peak_cycle_worst_bits: most worst-case-stuffing bits in one cycle.
         peak_cycle_frames: most frames in one cycle.
     """
 
@@ -122,17 +123,21 @@ class BusMeter:
     worst_bits: int = 0
     cycles: int = 0
     peak_cycle_bits: int = 0
+    peak_cycle_worst_bits: int = 0
     peak_cycle_frames: int = 0
     _cycle_bits: int = 0
+    _cycle_worst_bits: int = 0
     _cycle_frames: int = 0
 
     def add(self, frame: Frame) -> int:
         """Count one frame; returns its exact bits."""
         bits = frame_bits(frame)
+        worst = frame_bits(frame, "worst")
         self.frames += 1
         self.bits += bits
-        self.worst_bits += frame_bits(frame, "worst")
+        self.worst_bits += worst
         self._cycle_bits += bits
+        self._cycle_worst_bits += worst
         self._cycle_frames += 1
         return bits
 
@@ -140,8 +145,9 @@ class BusMeter:
         """Close the current control cycle."""
         self.cycles += 1
         self.peak_cycle_bits = max(self.peak_cycle_bits, self._cycle_bits)
+        self.peak_cycle_worst_bits = max(self.peak_cycle_worst_bits, self._cycle_worst_bits)
         self.peak_cycle_frames = max(self.peak_cycle_frames, self._cycle_frames)
-        self._cycle_bits = self._cycle_frames = 0
+        self._cycle_bits = self._cycle_worst_bits = self._cycle_frames = 0
 
     def summary(self, period: float) -> dict[str, float]:
         """Load figures for a control ``period`` [s]: fractions of the bus capacity."""
@@ -154,5 +160,6 @@ class BusMeter:
             "load": self.bits / capacity,
             "load_worst_case_stuffing": self.worst_bits / capacity,
             "peak_cycle_load": self.peak_cycle_bits / (self.bitrate * period),
+            "peak_cycle_load_worst_case_stuffing": self.peak_cycle_worst_bits / (self.bitrate * period),
             "peak_cycle_frames": self.peak_cycle_frames,
         }

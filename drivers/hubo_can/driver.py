@@ -3,17 +3,20 @@
 One control cycle::
 
     write()  reference frame(s) to every motor board              0x10 + BNO
-    read()   encoder request to every board (5-channel: 2 parts)   0x01 [BNO, 0x03]
-             F/T request per F/T board, IMU request                0x02 [SBNO, ...]
-             status request to one board per bus every ``status_divider`` cycles, round robin
-             current request to each board every ``current_divider`` cycles
+    read()   encoder requests (5-channel boards: 2 parts)          0x01 [BNO, 0x03]
+             F/T and IMU requests                                  0x02 [SBNO, ...]
+             a status request to one board per bus, round robin    0x01 [BNO, 0x02]
+             a current request where the bus budget leaves room    0x01 [BNO, 0x04]
              then one wait for all replies of the cycle
 
-Slow polls are staggered (board ``i`` is due when ``(cycle + i) % divider == 0``)
-so every cycle carries about the same number of frames.
+Which requests go out in which cycle is :class:`~.schedule.PollSchedule`'s
+choice: dividers per kind, staggered, and currents only within the per-cycle
+bus budget (``bus_budget``). The frame budget of the configs' schedule is in
+``docs/full-size-tier.md``.
 
 Bring-up (:mod:`.bringup`): :meth:`HuboCanDriver.configure` initializes every
-board and checks it answers; :meth:`HuboCanDriver.activate` homes the boards
+board and checks it answers (what each board kind must answer, and what is
+only a warning, is :mod:`.bringup`'s table); :meth:`HuboCanDriver.activate` homes the boards
 that are not homed (option ``home``), sends the measured pose as reference and
 turns every controller on (if that fails, every controller is switched off
 again). :meth:`HuboCanDriver.safe_state` turns every controller off
@@ -25,14 +28,19 @@ Faults raise :class:`~conductor.errors.DriverError` naming board, bus and
 joints in the cycle whose replies show them (see :mod:`.poll`): a missing
 reply (``no_reply``), a garbled frame (``corrupt_reply``), a status error flag
 or a controller that switched itself off (``status``), an encoder jump
-(``encoder_jump``), a bus-off error frame (``bus_off``) or a failed send
-(``transport_lost``). Status is polled round robin, so a status flag shows
-within ``boards on the bus · status_divider`` cycles. The buses are a
-:class:`~.link.FrameLink` (:meth:`HuboCanDriver._open_link`).
+(``encoder_jump``), a bus-off error frame or a bus silent as a whole
+(``bus_off``), a failed send or a dead receive thread (``transport_lost``).
+Status is polled round robin, so a status flag shows within
+``boards on the bus · status_divider`` cycles. The buses are a
+:class:`~.link.FrameLink` (:meth:`HuboCanDriver._open_link`). A bus found down
+stays down: the e-stop's frames to it are reported in ``safe_state_error``,
+not silently dropped, and :meth:`HuboCanDriver.close` never raises (what
+failed while releasing the buses is in ``driver_metrics.close_errors``).
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -47,10 +55,13 @@ from conductor_drivers.hubo_can.bus_io import BusIO
 from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.link import CanLink, FrameLink
 from conductor_drivers.hubo_can.poll import Poller
+from conductor_drivers.hubo_can.schedule import PollSchedule
 from conductor_drivers.hubo_can.state_map import BoardMap, board_maps, reference_frames
 from conductor_drivers.hubo_can.tables import board_table
 from conductor_drivers.hubo_can.transport import open_buses
 from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -67,13 +78,20 @@ class HuboCanOptions:
         home: home the boards that do not report "homed" in :meth:`HuboCanDriver.activate`.
         home_timeout: longest homing search [s].
         encoder_divider: encoders of the boards on bus 0 / bus 1 are read every
-            this many cycles (references still go out every cycle).
-        current_divider: each board's currents are read every this many cycles.
+            this many cycles (references still go out every cycle). The defaults
+            (every other cycle; F/T and IMU too; one status per bus per cycle)
+            keep every cycle within ``bus_budget`` on both robots: references
+            and every encoder every cycle alone fill 58.5 % of bus 0.
+        current_divider: each board's currents are read at most every this many
+            cycles, when the bus budget leaves room.
         status_divider: one status request per bus every this many cycles, round robin.
         ft_divider: each F/T board is read every this many cycles.
         imu_divider: the IMU is read every this many cycles.
         max_joint_step: largest credible encoder change in one cycle [rad].
         torque_constant: motor torque constant for ``joint.*.tau`` [N·m/A].
+        bus_budget: share of each bus's bit times per control cycle the driver
+            plans to fill, worst-case bit stuffing, references included; current
+            polls wait for a cycle with room (a share, 0.6 = 60 %).
     """
 
     interface: Literal["socketcan", "virtual", "remote"] = "socketcan"
@@ -83,13 +101,14 @@ class HuboCanOptions:
     bringup_timeout: float = field(default=1.0, metadata={"min": 0.001, "max": 60.0})
     home: bool = True
     home_timeout: float = field(default=30.0, metadata={"min": 0.01, "max": 300.0})
-    encoder_divider: list[int] = field(default_factory=lambda: [1, 1], metadata={"min": 1, "max": 100})
+    encoder_divider: list[int] = field(default_factory=lambda: [2, 2], metadata={"min": 1, "max": 100})
     current_divider: int = field(default=20, metadata={"min": 1, "max": 1000})
     status_divider: int = field(default=1, metadata={"min": 1, "max": 1000})
-    ft_divider: int = field(default=1, metadata={"min": 1, "max": 100})
-    imu_divider: int = field(default=1, metadata={"min": 1, "max": 100})
+    ft_divider: int = field(default=2, metadata={"min": 1, "max": 100})
+    imu_divider: int = field(default=2, metadata={"min": 1, "max": 100})
     max_joint_step: float = field(default=0.35, metadata={"min": 0.001, "max": 10.0})
     torque_constant: float = field(default=MOTOR_TORQUE_CONSTANT, metadata={"min": 1e-5, "max": 10.0})
+    bus_budget: float = field(default=0.6, metadata={"min": 0.05, "max": 1.0})
 
     def __post_init__(self) -> None:
         if len(self.channels) != 2:
@@ -118,8 +137,10 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         self.poller: Poller | None = None
         self.cycle = 0
         self.hold_pose: np.ndarray | None = None
-        self._status_next = [0, 0]
-        self._on_bus = [[bm for bm in self.maps if bm.board.bus == b] for b in (0, 1)]
+        #: What bring-up tolerated (a board without an info or current reply), also in :meth:`metrics`.
+        self.bringup_warnings: list[str] = []
+        self.schedule = self._schedule()
+        self._close_errors: list[str] = []
         self._final_metrics: dict[str, Any] = {}
 
     @property
@@ -147,9 +168,18 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         self.poller = Poller(self.io, self.maps, self.context.period, opts.max_joint_step, opts.torque_constant)
         hint = (f"power and CAN wiring of these boards and the bitrate ({self.table.bitrate / 1e6:g} Mbit/s) on "
                 f"{', '.join(opts.channels)}; without hardware: {self.emulate_command}")
-        bringup.initialize(self.io, self.table, self.maps, self.ft + self.imu, opts.bringup_timeout, hint)
-        self.poller.exchange(timeout=max(self.timeout, opts.bringup_timeout), ft=self.ft, imu=self.imu,
-                             currents=self.maps)
+        timeout = max(self.timeout, opts.bringup_timeout)
+        self._warn(bringup.initialize(self.io, self.table, self.maps, self.ft + self.imu, opts.bringup_timeout))
+        bringup.check_present(self.poller, self.maps, self.ft, self.imu, timeout, hint)
+        silent, warnings = bringup.probe_currents(self.poller, self.maps, opts.bringup_timeout)
+        self.schedule.current_boards -= {bm.board.name for bm in silent}
+        self._warn(warnings)
+        capacity = self.table.bitrate * self.context.period
+        for bus, bits in enumerate(self.schedule.busiest()):
+            if bits > opts.bus_budget * capacity:
+                self._warn([f"bus {bus}: the polls of its busiest cycle take {bits / capacity:.1%} of the bus "
+                            f"(worst-case stuffing), over bus_budget {opts.bus_budget:.0%}; raise "
+                            "encoder_divider, ft_divider, imu_divider or status_divider"])
 
     def _open_link(self) -> FrameLink:
         """Bus 0 and bus 1 of ``options.interface`` (tests substitute the emulator's in-memory pair)."""
@@ -168,22 +198,21 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         poller.exchange(timeout=timeout)
         self._send_references(poller.readings.pos)
         bringup.controllers_on(poller, self.maps, timeout, opts.bringup_timeout)
-        poller.exchange(timeout=timeout, currents=self.maps)
+        poller.exchange(timeout=timeout, currents=[bm for bm in self.maps
+                                                   if bm.board.name in self.schedule.current_boards])
         self.cycle = 0
         self.hold_pose = None
         self.io.reset_counts()  # the frame budget counts control cycles only
 
     def _read(self, state: State) -> None:
-        """Poll encoders, sensors, a few statuses and the due currents; fill the measured variables."""
+        """Poll this cycle's encoders, sensors, status and currents (:class:`~.schedule.PollSchedule`)."""
         poller = self.poller
-        opts = self.options
         if self.cycle > 0:
             self.io.end_cycle()
-        k = self.cycle
-        encoders = [bm for b in (0, 1) for bm in _due(self._on_bus[b], k, opts.encoder_divider[b])]
-        poller.exchange(timeout=self.timeout, encoders=encoders, ft=_due(self.ft, k, opts.ft_divider),
-                        imu=_due(self.imu, k, opts.imu_divider), currents=_due(self.maps, k, opts.current_divider),
-                        status=self._status_boards(k), running=self.phase is Phase.ACTIVE, velocity=True)
+        polls = self.schedule.polls(self.cycle)
+        poller.exchange(timeout=self.timeout, encoders=polls.encoders, ft=polls.ft, imu=polls.imu,
+                        currents=polls.currents, status=polls.status, running=self.phase is Phase.ACTIVE,
+                        velocity=True)
         self.cycle += 1
         r = poller.readings
         state.assign("joint.*.pos", r.pos)
@@ -213,15 +242,17 @@ class HuboCanDriver(Driver[HuboCanOptions]):
                     self._send_quietly(bm.board.bus, frame)
 
     def _limp(self) -> None:
-        """Every controller off (a bus that fails does not stop the others)."""
+        """Every controller off (a bus that fails does not stop the others; its boards are reported)."""
         for bm in self.maps:
             self._send_quietly(bm.board.bus, commands.controller_off(bm.board.bno))
 
     def _close(self) -> None:
-        """Stop the bus threads and close both buses."""
+        """Stop the bus threads and close both buses; never raises (failures go to ``close_errors``)."""
         if self.io is not None:
+            self._close_errors = self.io.close()
+            for problem in self._close_errors:
+                log.warning("hubo_can close: %s", problem)
             self._final_metrics = self._metrics()
-            self.io.close()
             self.io = None
             self.poller = None
 
@@ -239,15 +270,31 @@ class HuboCanDriver(Driver[HuboCanOptions]):
             buses.append(summary)
         return {
             "buses": buses,
+            "buses_down": {str(bus): why for bus, why in enumerate(io.down) if why is not None},
             "cycles": self.cycle,
             "max_reply_latency_s": poller.max_latency,
             "timeouts": poller.timeouts,
             "error_frames": io.error_frames,
             "unexpected_frames": io.unexpected,
             "torque_constant_n_m_per_a": self.options.torque_constant,
+            "bringup_warnings": list(self.bringup_warnings),
+            "close_errors": list(self._close_errors),
         }
 
     # -- helpers -------------------------------------------------------------------
+
+    def _schedule(self) -> PollSchedule:
+        """The poll schedule of the options (see :mod:`.schedule`)."""
+        opts = self.options
+        return PollSchedule(self.maps, self.ft, self.imu, encoder_divider=opts.encoder_divider,
+                            ft_divider=opts.ft_divider, imu_divider=opts.imu_divider,
+                            status_divider=opts.status_divider, current_divider=opts.current_divider,
+                            budget=opts.bus_budget * self.table.bitrate * self.context.period)
+
+    def _warn(self, warnings: list[str]) -> None:
+        for warning in warnings:
+            log.warning("hubo_can bring-up: %s", warning)
+        self.bringup_warnings += warnings
 
     def _send_quietly(self, bus: int, frame: Frame) -> None:
         """Send during the e-stop: a failure is recorded and the next frame still goes out."""
@@ -266,18 +313,3 @@ class HuboCanDriver(Driver[HuboCanOptions]):
                                         hint="the board table's gear ratios and encoder resolution") from exc
             for frame in frames:
                 self.io.send(bm.board.bus, frame, "reference")
-
-    def _status_boards(self, cycle: int) -> list[BoardMap]:
-        if cycle % self.options.status_divider:
-            return []
-        picked = []
-        for bus, on_bus in enumerate(self._on_bus):
-            if on_bus:
-                picked.append(on_bus[self._status_next[bus] % len(on_bus)])
-                self._status_next[bus] += 1
-        return picked
-
-
-def _due(items: list, cycle: int, divider: int) -> list:
-    """The items due this cycle when each is read every ``divider`` cycles, staggered."""
-    return [item for i, item in enumerate(items) if (cycle + i) % divider == 0]

@@ -23,7 +23,7 @@ import numpy as np
 
 from conductor.errors import DriverError
 from conductor_drivers.hubo_can import commands
-from conductor_drivers.hubo_can.bus_io import BusIO, ReplyKey
+from conductor_drivers.hubo_can.bus_io import BusIO, Exchange, ReplyKey
 from conductor_drivers.hubo_can.codec import PARTS_5CH, encoder_parts
 from conductor_drivers.hubo_can.state_map import BoardMap, ft_values, imu_values
 from conductor_drivers.hubo_can.status import MotorStatus
@@ -73,6 +73,7 @@ class Poller:
         self.age = np.zeros(n)  # control cycles since each joint's last encoder reading
         self.timeouts = 0
         self.max_latency = 0.0
+        self._bus = {bm.board.name: bm.board.bus for bm in maps} | {s.sensor: s.bus for s in io.table.sensors}
 
     def exchange(self, *, timeout: float, encoders: Sequence[BoardMap] | None = None,
                  ft: Sequence[SensorBoard] = (), imu: Sequence[SensorBoard] = (), currents: Sequence[BoardMap] = (),
@@ -90,7 +91,27 @@ class Poller:
             velocity: one control period passed since the last exchange: update
                 velocities (over the cycles since each joint's last reading) and
                 check encoder jumps.
+
+        Raises:
+            DriverError: ``no_reply`` naming the boards whose replies are missing;
+                ``bus_off`` when every board of a bus is silent and nothing at
+                all arrived on it; the faults the replies show.
         """
+        result = self._ask(timeout, encoders, ft, imu, currents, status)
+        if result.missing:
+            self.timeouts += 1
+            raise self._missing_error(result, timeout)
+        self._decode(result.replies, ft, imu, running, velocity)
+
+    def exchange_optional(self, *, timeout: float, currents: Sequence[BoardMap]) -> set[str]:
+        """Like :meth:`exchange` for replies a board may not send: returns the boards that did not answer."""
+        result = self._ask(timeout, [], (), (), currents, ())
+        self._decode(result.replies, [], [], False, False)
+        return {source for _, source, _ in result.missing}
+
+    def _ask(self, timeout: float, encoders: Sequence[BoardMap] | None, ft: Sequence[SensorBoard],
+             imu: Sequence[SensorBoard], currents: Sequence[BoardMap], status: Sequence[BoardMap]) -> Exchange:
+        """Send the requests and collect their replies."""
         io = self.io
         io.drain()
         expected: set[ReplyKey] = set()
@@ -113,24 +134,38 @@ class Poller:
             expected.add(("current", bm.board.name, 0))
         result = io.collect(expected, timeout)
         self.max_latency = max(self.max_latency, result.latency)
-        if result.missing:
-            self.timeouts += 1
-            raise self._missing_error(result.missing, timeout)
-        self._decode(result.replies, ft, imu, running, velocity)
+        return result
 
-    def _missing_error(self, missing: set[ReplyKey], timeout: float) -> DriverError:
-        """``no_reply`` naming every board whose replies are missing, their buses and joints."""
+    def _missing_error(self, result: Exchange, timeout: float) -> DriverError:
+        """``no_reply`` naming every board whose replies are missing, or ``bus_off`` for a bus silent as a whole."""
         by_source: dict[str, list[str]] = defaultdict(list)
-        for kind, source, _ in sorted(missing):
+        for kind, source, _ in sorted(result.missing):
             by_source[source].append(kind)
+        for bus in (0, 1):
+            asked = {source for _, source, _ in result.missing | result.replies.keys() if self._bus[source] == bus}
+            if len(asked) >= 2 and bus not in result.heard and all(s in by_source for s in asked):
+                return self._silent_bus(bus, len(asked), timeout, (1 - bus) in result.heard)
         maps = {bm.board.name: bm for bm in self.maps}
         boards = [maps[s] for s in by_source if s in maps]
-        sensors = [s for s in by_source if s not in maps]
-        where = [f"{bm.board.name} on bus {bm.board.bus}" for bm in boards] + [f"sensor board {s}" for s in sensors]
+        where = [f"board{'s' if len(boards) > 1 else ''} "
+                 + ", ".join(f"{bm.board.name} on bus {bm.board.bus}" for bm in boards)] if boards else []
+        where += [f"{s.kind} board {s.sensor} on bus {s.bus}" for s in self.io.table.sensors if s.sensor in by_source]
         what = "; ".join(f"{source}: no {'/'.join(sorted(set(kinds)))}" for source, kinds in by_source.items())
-        return DriverError.no_reply(f"board{'s' if len(where) > 1 else ''} {', '.join(where)}",
-                                    f"within {timeout * 1e3:.1f} ms ({what})", ids=[bm.board.bno for bm in boards],
+        return DriverError.no_reply(", ".join(where), f"within {timeout * 1e3:.1f} ms ({what})",
+                                    ids=[bm.board.bno for bm in boards],
                                     joints=[j.joint for bm in boards for j, _ in bm.joints])
+
+    def _silent_bus(self, bus: int, boards: int, timeout: float, other_answered: bool) -> DriverError:
+        """``bus_off``: none of the ``boards`` asked on ``bus`` answered, and no frame arrived on it."""
+        io = self.io
+        names, joints = io.on_bus(bus)
+        other = f"while bus {1 - bus} answered" if other_answered else f"(bus {1 - bus} too was silent)"
+        io.mark_down(bus, f"silent: no frame from any of its boards within {timeout * 1e3:.1f} ms")
+        return DriverError.bus_off(
+            io.bus_name(bus), f"no frame from any of the {boards} boards asked within {timeout * 1e3:.1f} ms "
+            f"{other}; no bus-off error frame came (the route may not forward them); "
+            f"unreachable boards {' '.join(names)}", joints=joints,
+            hint="CAN wiring, termination, bitrate and board power, and that the bus's adapter or hub is running")
 
     def _decode(self, replies: dict, ft: list[SensorBoard], imu: list[SensorBoard], running: bool,
                 velocity: bool) -> None:
