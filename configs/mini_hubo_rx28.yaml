@@ -15,10 +15,10 @@ driver:
     baud: 1000000
     return_delay_us: 0
     retries: 2
-    latency_ms: 5
+    latency_ms: 20
     calibration: ""
 loop:
-  rate: 100
+  rate: 50
   clock: wall
 safety:
   ramp_time: 0.5

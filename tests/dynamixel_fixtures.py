@@ -11,9 +11,11 @@ failed on any packet.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
+from conductor.config import load_config
 from conductor_drivers.dynamixel.bus import DynamixelBus
 from conductor_drivers.dynamixel.emulator.backend import ServoJoints
 from conductor_drivers.dynamixel.emulator.chain import EmulatorConfig, ServoChain
@@ -24,6 +26,7 @@ from conductor_drivers.dynamixel.link import ByteLink, SerialLink, open_serial
 from conductor_drivers.dynamixel.timing import BusTiming
 from conductor_drivers.emulation.clock import FakeClock
 
+ROOT = Path(__file__).resolve().parents[1]
 #: Allowance per transaction in tests: the machine is shared, threads get descheduled.
 TEST_LATENCY = 0.05
 #: Allowance per transaction on the fake clock, where time passes only as modeled: a real adapter's.
@@ -80,25 +83,35 @@ def bus_for() -> Callable[..., DynamixelBus]:
 
 @pytest.fixture
 def physics_chain():
-    """Factory of started lockstep MuJoCo-backed emulators of Mini-Hubo (100 Hz ticks); stopped at teardown."""
+    """Factory of started lockstep MuJoCo-backed emulators of Mini-Hubo; stopped at teardown.
 
-    def build(variant: str = "rx28", **kw) -> DynamixelEmulator:
-        return physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True, rate=100.0,
-                                model_wire_time=False, **kw)
+    ``physics_chain(variant="rx28", rate=None, **kw)``: a lockstep tick is ``rate`` [Hz], by default the
+    ``loop.rate`` of ``configs/mini_hubo_<variant>.yaml``, as ``conductor emulate dynamixel --config`` takes it.
+    """
+
+    def build(variant: str = "rx28", rate: float | None = None, **kw) -> DynamixelEmulator:
+        return physics_emulator("mujoco", "mini_hubo", variant=variant, lockstep=True,
+                                rate=rate or config_rate(variant), model_wire_time=False, **kw)
 
     yield from _started_emulators(build)
 
 
+def config_rate(variant: str) -> float:
+    """``loop.rate`` of ``configs/mini_hubo_<variant>.yaml`` [Hz]."""
+    return float(load_config(ROOT / "configs" / f"mini_hubo_{variant}.yaml").loop.rate)
+
+
 @pytest.fixture
 def chain_bus() -> Callable[..., DynamixelBus]:
-    """Factory: ``chain_bus(retries=2, latency=FAKE_LATENCY, backend=None, clock=None, **config)`` → a bus
+    """Factory: ``chain_bus(retries=2, latency=FAKE_LATENCY, backend=None, clock=None, hardware_error_address=None,
+    **config)`` → a bus
     on an in-memory chain (:class:`ChainLink` on a :class:`FakeClock`); the chain is ``bus.link.chain``."""
 
     def make(retries: int = 2, latency: float = FAKE_LATENCY, backend: ServoJoints | None = None,
-             clock: FakeClock | None = None, **config) -> DynamixelBus:
+             clock: FakeClock | None = None, hardware_error_address: int | None = None, **config) -> DynamixelBus:
         cfg = EmulatorConfig(**config)
         clock = clock or FakeClock()
         link = ChainLink(ServoChain.from_config(cfg, backend, now=clock.now()), clock)
-        return bus_on(link, cfg, retries, latency)
+        return bus_on(link, cfg, retries, latency, hardware_error_address=hardware_error_address)
 
     return make

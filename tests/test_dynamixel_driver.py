@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from dynamixel_fixtures import config_rate
 
 from conductor.config import load_config
 from conductor.driver import DriverContext
@@ -23,9 +24,10 @@ STAND = ROOT / "scripts" / "stand.py"
 CALIBRATION = ROOT / "platforms" / "calibration" / "mini_hubo_example.yaml"
 
 
-def run_stand(emu, tmp_path, variant="rx28", duration=2.0, safe_mode="hold", latency_ms=50):
-    overrides = [f"driver.options.port={emu.port}", f"driver.options.latency_ms={latency_ms}", "loop.clock=lockstep",
-                 "record.rerun=false", f"safety.safe_mode={safe_mode}", f"script.duration={duration}"]
+def run_stand(emu, tmp_path, variant="rx28", duration=2.0, safe_mode="hold", latency_ms=500):
+    overrides = [f"driver.options.port={emu.port}", f"driver.options.lockstep_latency_ms={latency_ms}",
+                 "loop.clock=lockstep", "record.rerun=false", f"safety.safe_mode={safe_mode}",
+                 f"script.duration={duration}"]
     config = load_config(ROOT / "configs" / f"mini_hubo_{variant}.yaml", overrides)
     return run(config, STAND, tmp_path / "out", config_name=f"mini_hubo_{variant}.yaml")
 
@@ -39,7 +41,7 @@ def test_stand_runs_on_the_dynamixel_configs(physics_chain, tmp_path, variant):
     truth = emu.backend.physics.truth()
     assert truth.base_position[2] > 0.9 * platform.home_base_height  # still standing
     log = pd.read_parquet(tmp_path / "out" / "log")
-    assert len(log) == result.summary["rows_recorded"] == 200
+    assert len(log) == result.summary["rows_recorded"] == 2.0 * config_rate(variant)
     lknee = log["joint.LKN.pos"].to_numpy()
     assert np.all(np.abs(lknee - platform.home["LKN"]) < 0.05)
     fz = log["ft.lfoot.fz"].to_numpy() + log["ft.rfoot.fz"].to_numpy()
@@ -93,7 +95,7 @@ def test_lossy_bus_is_absorbed_by_retries(physics_chain, tmp_path):
     for servo_id in range(1, 23):
         emu.faults.drop_replies(servo_id, probability=0.004)
         emu.faults.corrupt_replies(servo_id, probability=0.004)
-    result = run_stand(emu, tmp_path, latency_ms=20)
+    result = run_stand(emu, tmp_path, latency_ms=20)  # a lost reply costs the allowance and a drain
     assert result.ok, result.message
     metrics = result.summary["driver_metrics"]
     assert metrics["retries"] > 0 and metrics["corrupt_frames"] > 0 and metrics["timeouts"] > 0

@@ -93,17 +93,40 @@ def test_servo_silent_mid_run_is_named_then_made_safe(safe_mode):
     driver.close()
 
 
-def test_alarm_is_a_status_fault_of_the_servo():
+@pytest.mark.parametrize(("alarm", "register", "check"), [
+    ("overload", 0x20, "load on the joint"), ("overheating", 0x04, "temperature"),
+    ("input_voltage", 0x01, "supply voltage"), ("motor_encoder", 0x08, "motor encoder"),
+    ("electrical_shock", 0x10, "a short or a damaged motor"), ("motor_hall", 0x02, "hall sensors"),
+])
+def test_alarm_is_a_status_fault_of_the_servo_naming_its_hardware_error(alarm, register, check):
     driver, chain = on_chain("xm430")
     state = State(Schema.for_platform(PLATFORM))
     driver.configure()
     driver.activate()
-    chain.faults.set_alarms(9, "overload")
+    chain.faults.set_alarms(9, alarm)
     with pytest.raises(DriverError) as info:
         driver.read(state)
     assert (info.value.kind, info.value.ids, info.value.joints) == ("status", (9,), ("LHP",))
-    assert "ALERT" in info.value.what and "temperature" in info.value.hint
+    assert info.value.what.startswith(f"reports ALERT: hardware error {alarm.upper()} (Hardware Error Status "
+                                      f"0x{register:02X}) in reply to SYNC_READ"), info.value.what
+    assert check in info.value.hint and "REBOOT" in info.value.hint
     driver.safe_state()
+    driver.close()
+
+
+@pytest.mark.parametrize(("variant", "flag"), [("rx28", "CHECKSUM"), ("xm430", "CRC")])
+def test_a_servo_that_keeps_seeing_garbled_instructions_is_reported_as_such(variant, flag):
+    driver, chain = on_chain(variant)
+    state = State(Schema.for_platform(PLATFORM))
+    driver.configure()
+    driver.activate()
+    chain.faults.flag_errors(5, flag.lower())  # every reply of servo 5 says it received a garbled instruction
+    with pytest.raises(DriverError) as info:
+        driver.read(state)
+    fault = info.value
+    assert (fault.kind, fault.ids, fault.joints) == ("status", (5,), ("RHR",)), fault.fault
+    assert fault.what.startswith(f"reports {flag} in reply to ") and "received the instruction garbled" in fault.what
+    assert "corrupt" not in str(fault) and "noise on the line" in fault.hint
     driver.close()
 
 

@@ -80,18 +80,21 @@ def test_servo_missing_at_start(chain_bus, protocol):
     assert sorted(bus.scan(IDS)) == list(IDS)
 
 
-@pytest.mark.parametrize("protocol, alarm, flag", [(1, "overload", "OVERLOAD"), (1, "overheating", "OVERHEATING"),
-                                                   (2, "overload", "ALERT"), (2, "overheating", "ALERT")])
-def test_alarm_bits_raise_and_drop_torque(chain_bus, protocol, alarm, flag):
+@pytest.mark.parametrize("protocol, alarm, flag, check", [
+    (1, "overload", "OVERLOAD", "load on the joint"), (1, "overheating", "OVERHEATING", "temperature"),
+    (2, "overload", "ALERT: hardware error OVERLOAD", "load on the joint"),
+    (2, "overheating", "ALERT: hardware error OVERHEATING", "temperature")])
+def test_alarm_bits_raise_and_drop_torque(chain_bus, protocol, alarm, flag, check):
     table = TABLES[protocol]
-    bus = chain_bus(protocol=protocol, ids=IDS)
+    bus = chain_bus(protocol=protocol, ids=IDS, hardware_error_address=70 if protocol == 2 else None)
     chain = bus.link.chain
     bus.sync_write(table["torque_enable"].address, 1, IDS, bytes([1] * len(IDS)))
     chain.faults.set_alarms(2, alarm)
-    with pytest.raises(ServoStatusError, match=f"servo 2: reports .*{flag}") as info:
+    with pytest.raises(ServoStatusError, match=f"servo 2: reports {flag}") as info:
         bus.read_block(*present(table), IDS)
     fault = info.value
-    assert (fault.kind, fault.ids) == ("status", (2,)) and fault.status.alarm and "temperature" in fault.hint
+    assert (fault.kind, fault.ids) == ("status", (2,)) and fault.status.alarm and check in fault.hint
+    assert fault.hardware == (alarm.upper(),)
     assert len(fault.data) == table["present_position"].size  # the present value still came back
     assert not chain.by_id[2].state.torque_enabled and chain.by_id[1].state.torque_enabled
     if protocol == 2:
@@ -121,6 +124,6 @@ def test_servo_goes_silent_after_n_packets(chain_bus, protocol):
     bus.link.chain.faults.silence_after(6, packets=5)
     for _ in range(5):
         bus.read_block(*present(TABLES[protocol]), IDS)
-    with pytest.raises(NoReplyError, match=r"servo 6: no reply .*\(3 attempts\)") as info:
+    with pytest.raises(NoReplyError, match=r"servo 6: no reply .*\(3 attempts, each allowed 2.1 ms past its") as info:
         bus.read_block(*present(TABLES[protocol]), IDS)
     assert info.value.ids == (6,)

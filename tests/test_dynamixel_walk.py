@@ -25,7 +25,7 @@ def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_pat
     virtual = run(load_config(ROOT / "configs" / "mini_hubo_mujoco.yaml", COMMON), ROOT / "scripts" / "walk.py",
                   tmp_path / "virtual")
     assert virtual.ok, virtual.message
-    emu = physics_chain("rx28")
+    emu = physics_chain("rx28", rate=RATE)
     overrides = COMMON + [f"driver.options.port={emu.port}", "driver.options.latency_ms=50"]
     mini = run(load_config(ROOT / "configs" / "mini_hubo_rx28.yaml", overrides), ROOT / "scripts" / "walk.py",
                tmp_path / "mini")

@@ -13,18 +13,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import CorruptReplyError, NoReplyError, ServoStatusError
+from .errors import CorruptReplyError, NoReplyError, ServoStatusError, servos
 from .packets import BROADCAST_ID, Instruction, Packet, check_id
-from .transactions import Plan, Transactions
+from .transactions import Plan, Transactions, Verdict
 
 
 class DynamixelBus(Transactions):
     """Instructions and replies on one serial bus (arguments: those of :class:`~.transactions.Transactions`)."""
 
-    def ping(self, device_id: int) -> int | None:
+    def ping(self, device_id: int, model: bool = True) -> int | None:
         """PING ``device_id``; its model number (protocol 2.0 reply; protocol 1.0 reads address 0).
 
-        Returns None under protocol 1.0 when the status return level forbids the READ.
+        A PING is answered at every status return level. Returns None with
+        ``model`` False under protocol 1.0 (nothing read beyond the PING), or
+        when the device's status return level forbids the READ.
         """
         check_id(device_id, self.codec.max_id, allow_broadcast=False)
         size = 3 if self.protocol == 2 else 0
@@ -35,21 +37,22 @@ class DynamixelBus(Transactions):
         reply = self._transact(self._cached(("ping", device_id), make))[device_id]
         if self.protocol == 2:
             return int.from_bytes(reply.data[:2], "little")
-        if self.status_return_level < 1:
+        if not model or self.level_of(device_id) < 1:
             return None
         return int.from_bytes(self.read(device_id, 0, 2), "little")
 
-    def scan(self, ids: Sequence[int], retries: int = 0) -> dict[int, int | None]:
+    def scan(self, ids: Sequence[int], retries: int = 0, models: bool = True) -> dict[int, int | None]:
         """Ping each id with ``retries`` extra attempts; the ids that answered and their model numbers.
 
-        A device answering with error flags set counts as found (model None).
+        A device answering with error flags set counts as found (model None), as
+        does every device under protocol 1.0 with ``models`` False (PING only).
         """
         found: dict[int, int | None] = {}
         saved, self.retries = self.retries, retries
         try:
             for device_id in ids:
                 try:
-                    found[device_id] = self.ping(device_id)
+                    found[device_id] = self.ping(device_id, model=models)
                 except ServoStatusError:
                     found[device_id] = None
                 except (NoReplyError, CorruptReplyError):
@@ -60,7 +63,7 @@ class DynamixelBus(Transactions):
 
     def read(self, device_id: int, address: int, size: int) -> bytes:
         """READ ``size`` bytes from ``address`` of ``device_id``."""
-        if self.status_return_level < 1:
+        if self.level_of(device_id) < 1:
             raise ValueError(f"servo {device_id}: status return level 0 means READ is never answered")
         return self._transact(self._read_plan(device_id, address, size))[device_id].data
 
@@ -95,15 +98,35 @@ class DynamixelBus(Transactions):
                 got[k] = replies.get(ids[k])
         results: dict[int, Packet] = {}
         flagged = False
+        nothing = all(packet is None for packet in got)  # the whole block unanswered: a dead bus, not a servo
         for k, packet in enumerate(got):
             verdict = None if packet is None else self._verdict(packet, size)
-            if verdict is None:
-                packet = self._transact(plans[k], tried=1, corrupt=corrupt[k] + (packet is not None))[ids[k]]
-            flagged |= bool(verdict)
+            if verdict in (None, Verdict.TRANSIENT, Verdict.WRONG_SIZE):
+                rejected = {ids[k]: packet} if verdict is Verdict.TRANSIENT else None
+                try:
+                    packet = self._transact(plans[k], tried=1, corrupt=corrupt[k] + (verdict is Verdict.WRONG_SIZE),
+                                            rejected=rejected)[ids[k]]
+                except NoReplyError as exc:
+                    if nothing:
+                        raise self._silent_block(exc, ids[k], list(ids[k + 1:])) from None
+                    raise
+            flagged |= verdict is Verdict.FLAGGED
             results[ids[k]] = packet
         if flagged:
             self._check_errors(plans[0].what, results)
         return [results[i].data for i in ids]
+
+    def _silent_block(self, error: NoReplyError, servo_id: int, after: list[int]) -> NoReplyError:
+        """``error`` of ``servo_id``, naming also the servos ``after`` it: none of the block answered.
+
+        A dead bus or a power cut silences every servo at once; naming them all
+        spares each its own retries (seconds in lockstep) and says what happened.
+        """
+        if not after:
+            return error
+        missing = [servo_id, *after]
+        return NoReplyError.no_reply(servos(missing), f"{error.what.removeprefix('no reply ')}; "
+                                     f"{servos(after)} did not answer the same block either", ids=missing)
 
     def write(self, device_id: int, address: int, data: bytes) -> None:
         """WRITE ``data`` at ``address`` of ``device_id`` (or broadcast); waits for the reply if one comes."""
@@ -190,6 +213,7 @@ class DynamixelBus(Transactions):
         if self.protocol == 2:
             replies = self.sync_read(address, size, ids)
             return np.frombuffer(b"".join(replies[i] for i in ids), np.uint8).reshape(len(ids), size)
-        if self.status_return_level < 1:
-            raise ValueError(f"servos {list(ids)}: status return level 0 means READ is never answered")
+        silent = [i for i in ids if self.level_of(i) < 1]
+        if silent:
+            raise ValueError(f"servos {silent}: status return level 0 means READ is never answered")
         return np.frombuffer(b"".join(self._read_each(address, size, ids)), np.uint8).reshape(len(ids), size)

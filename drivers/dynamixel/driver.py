@@ -10,10 +10,20 @@ calibration file. Bus faults are retried within the bus's bounded timeouts,
 then raised as :class:`~conductor.errors.DriverError` of their kind
 (``no_reply``, ``corrupt_reply``, ``status``) naming servo ids, joints and the
 port; configure-time faults (``cannot_open``, ``device_missing``,
-``wrong_model``) add the ``conductor emulate dynamixel`` command that stands in.
+``wrong_model``, ``setup``) add the ``conductor emulate dynamixel`` command that stands in.
 The bus runs on a :class:`~.link.ByteLink` (:meth:`DynamixelDriver._open_link`:
 the serial port). :meth:`DynamixelDriver.configure` sets 1 ns timer slack on the
 calling thread (the control loop's) so the bus's sub-millisecond sleeps end on time.
+
+Configure reads each device's status return level and sets its return delay
+(:mod:`.setup`); a device at level 0 is refused by id unless
+``set_status_return_level`` allows the driver to raise it. Each transaction
+is allowed ``latency_ms`` past its wire time, ``lockstep_latency_ms`` when
+the loop runs lockstep: there the emulator shares the CPU with the loop and
+nothing is late in simulated time, so a busy machine must not fail the run;
+a missing reply's error gives the allowance and the lateness the bus measured.
+A joint whose reading moves more than ``max_joint_step`` in one tick is an
+``encoder_jump`` (no servo moves that fast).
 """
 
 from __future__ import annotations
@@ -29,12 +39,12 @@ from conductor.platform import Platform
 from conductor.state import State
 from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 
+from . import setup
 from .bus import DynamixelBus
 from .calibration import load_calibration
 from .errors import DynamixelError, servos
 from .joint_map import JointMap
 from .link import ByteLink, SerialLink, open_serial
-from .models import RETURN_DELAY_UNIT
 from .sensor_node import DATA_ADDRESS, NODE_TABLES, NodeData
 from .timing import BusTiming, fine_timer_slack
 from .transactions import BusStats
@@ -50,10 +60,18 @@ class DynamixelOptions:
         protocol: protocol version; 0 takes the variant's.
         baud: line rate [bit/s].
         return_delay_us: Return Delay Time the driver sets on every device at
-            configure (written only where it differs) [µs].
+            configure (written only where it differs, then read back) [µs].
         retries: extra attempts after a missing or corrupt reply.
         timeout_scale: factor on the expected wire time of a reply.
         latency_ms: fixed allowance per transaction for the adapter and OS [ms].
+        lockstep_latency_ms: the same when the loop runs lockstep [ms]: generous,
+            because the emulator and the loop share the CPU and nothing is late
+            in simulated time (the CAN driver's ``lockstep_reply_timeout``).
+        set_status_return_level: a device found at status return level 0 (it
+            answers PING only) is set to 2 at configure (RX-28 and the sensor
+            nodes: EEPROM, kept; X-series: RAM, until power off); False refuses it.
+        max_joint_step: largest credible change of a joint's reading between two
+            ticks [rad] (RX-28: 6.3 rad/s no-load, 0.063 rad per 10 ms tick).
         calibration: the robot's calibration YAML (zero trims), or empty.
     """
 
@@ -65,6 +83,9 @@ class DynamixelOptions:
     retries: int = field(default=2, metadata={"min": 0, "max": 10})
     timeout_scale: float = field(default=1.5, metadata={"min": 1.0, "max": 100.0})
     latency_ms: float = field(default=5.0, metadata={"min": 0.0, "max": 1000.0})
+    lockstep_latency_ms: float = field(default=500.0, metadata={"min": 0.0, "max": 10000.0})
+    set_status_return_level: bool = False
+    max_joint_step: float = field(default=0.5, metadata={"min": 0.001, "max": 10.0})
     calibration: str = ""
 
 
@@ -126,7 +147,7 @@ class DynamixelDriver(Driver[DynamixelOptions]):
     # -- hooks ----------------------------------------------------------------------------
 
     def _configure(self) -> None:
-        """Open the port, check every servo and node answers with the right model, set return delays."""
+        """Open the port; check every device answers, its model, status return level and return delay."""
         opts = self.options
         fine_timer_slack()
         try:
@@ -134,37 +155,44 @@ class DynamixelDriver(Driver[DynamixelOptions]):
         except (OSError, ValueError) as exc:
             raise DriverError.cannot_open(f"port {opts.port}", str(exc), hint=(
                 f"the path and its permissions (dialout group); without hardware: {self.emulate_command}")) from exc
-        timing = BusTiming(opts.baud, opts.return_delay_us * 1e-6, opts.latency_ms * 1e-3, opts.timeout_scale)
-        self.bus = DynamixelBus(self._link, self.protocol, timing, retries=opts.retries)
+        allowance = (opts.lockstep_latency_ms if self.context.lockstep else opts.latency_ms) * 1e-3
+        model = self.joints.model
+        hardware = (model["hardware_error_status"].address if self.protocol == 2 and "hardware_error_status" in model
+                    else None)
+        self.bus = DynamixelBus(self._link, self.protocol,
+                                BusTiming(opts.baud, setup.MAX_RETURN_DELAY, allowance, opts.timeout_scale),
+                                retries=opts.retries, hardware_error_address=hardware)
         self._stats = self.bus.stats
-        expected = {i: self.joints.model.model_number for i in self._ids}
-        expected |= {n.id: NODE_TABLES[n.kind].model_number for n, _ in self._nodes}
-        found = self.bus.scan(list(expected), retries=opts.retries)
-        missing = [i for i in expected if i not in found]
+        tables = {i: model for i in self._ids} | {n.id: NODE_TABLES[n.kind] for n, _ in self._nodes}
+        found = self.bus.scan(list(tables), retries=opts.retries, models=False)
+        missing = [i for i in tables if i not in found]
         if missing:
             raise DriverError.device_missing(servos(missing), f"no reply to PING on {opts.port}", ids=missing,
                                              joints=self.joints.names_of(missing), hint=(
                 f"power and wiring of these devices, their ids and baud rate ({opts.baud:.0f}); "
                 f"without hardware: {self.emulate_command}"))
-        wrong = [i for i, model in expected.items() if found[i] not in (model, None)]
+        levels = self._guard(setup.read_levels, self.bus, tables)
+        self._guard(setup.raise_levels, self.bus, tables, [i for i, v in levels.items() if v == 0],
+                    opts.set_status_return_level, "driver.options.set_status_return_level")
+        wrong = {i: got for i, t in tables.items() if (got := self._model_number(i, found[i])) != t.model_number}
         if wrong:
-            raise DriverError.wrong_model(servos(wrong), want=expected[wrong[0]], got=found[wrong[0]], ids=wrong,
-                                          joints=self.joints.names_of(wrong),
+            first = next(iter(wrong))
+            raise DriverError.wrong_model(servos(wrong), want=tables[first].model_number, got=wrong[first],
+                                          ids=list(wrong), joints=self.joints.names_of(list(wrong)),
                                           hint=f"driver.options.variant ({self.variant}) against the robot's servos")
-        self._guard(self._set_return_delays)
+        self._guard(setup.set_return_delays, self.bus, tables, opts.return_delay_us * 1e-6)
+        self.bus.retime(BusTiming(opts.baud, opts.return_delay_us * 1e-6, allowance, opts.timeout_scale))
         self._last_raw = self._guard(self._read_servos)[0]
+
+    def _model_number(self, device_id: int, pinged: int | None) -> int:
+        """The model number: the protocol 2.0 PING reply's, else register 0."""
+        if pinged is not None:
+            return pinged
+        return int.from_bytes(self._guard(self.bus.read, device_id, 0, 2), "little")
 
     def _open_link(self) -> ByteLink:
         """The byte link to the bus: the configured serial port (tests substitute an in-memory link)."""
         return SerialLink(open_serial(self.options.port, self.options.baud))
-
-    def _set_return_delays(self) -> None:
-        value = round(self.options.return_delay_us * 1e-6 / RETURN_DELAY_UNIT)
-        tables = [(i, self.joints.model) for i in self._ids] + [(n.id, NODE_TABLES[n.kind]) for n, _ in self._nodes]
-        for device_id, table in tables:
-            reg = table["return_delay_time"]
-            if self.bus.read(device_id, reg.address, 1)[0] != value:
-                self.bus.write(device_id, reg.address, bytes((value,)))
 
     def _activate(self) -> None:
         """Goals := present positions, then torque on: the robot holds where it stands."""
@@ -174,9 +202,13 @@ class DynamixelDriver(Driver[DynamixelOptions]):
 
     def _read(self, state: State) -> None:
         """Fill ``joint.*.pos/vel/tau`` and the sensor nodes' ``ft.*`` / ``imu.*``."""
+        previous = self._last_raw
         position, velocity, effort = self._guard(self._read_servos)
         joints = self.joints
-        state.assign("joint.*.pos", joints.positions(position))
+        pos = joints.positions(position)
+        if previous is not None:
+            self._check_steps(pos - joints.positions(previous))
+        state.assign("joint.*.pos", pos)
         state.assign("joint.*.vel", joints.velocities(velocity))
         state.assign("joint.*.tau", joints.torques(effort))
         if self._nodes:
@@ -219,7 +251,7 @@ class DynamixelDriver(Driver[DynamixelOptions]):
             self.bus = None
 
     def _metrics(self) -> dict[str, Any]:
-        """Bus counters, joints narrowed to their servo travel, clipped commands."""
+        """Bus counters, reply lateness past the wire time, joints narrowed to their servo travel, clipped commands."""
         stats = self._stats
         return {
             "port": self.options.port,
@@ -228,11 +260,23 @@ class DynamixelDriver(Driver[DynamixelOptions]):
             "retries": stats.retries,
             "timeouts": stats.timeouts,
             "corrupt_frames": stats.corrupt,
+            "reply_lateness_ms": {"max": round(stats.lateness.worst * 1e3, 3),
+                                  "p99": round(stats.lateness.p99() * 1e3, 3)},
             "joints_narrowed_to_servo_travel": self.joints.narrowed,
             "clipped_commands": self._clipped,
         }
 
     # -- bus helpers ----------------------------------------------------------------------
+
+    def _check_steps(self, step: np.ndarray) -> None:
+        """``encoder_jump`` naming every joint whose reading moved more than ``max_joint_step`` since the last."""
+        jumped = np.flatnonzero(np.abs(step) > self.options.max_joint_step)
+        if jumped.size:
+            ids = [self._ids[k] for k in jumped]
+            moves = "; ".join(f"servo {self._ids[k]} {step[k]:+.3f} rad" for k in jumped)
+            raise DriverError.encoder_jump(servos(ids), f"larger than {self.options.max_joint_step} rad in one "
+                                           f"tick: {moves}", ids=ids, joints=self.joints.names_of(ids),
+                                           hint="the servo's potentiometer or encoder, and its cable")
 
     def _guard(self, fn, *args):
         """Run a bus operation; re-raise bus errors with the joints and the port added."""

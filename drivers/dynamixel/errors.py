@@ -13,10 +13,6 @@ from conductor.errors import DriverError
 
 from .status_error import StatusError
 
-#: What to check when a servo reports an alarm (overload, overheating, input voltage).
-ALARM_HINT = ("the servo's load, temperature and supply voltage; the alarm clears by power cycle "
-              "(protocol 1.0) or REBOOT (2.0)")
-
 
 def servos(ids) -> str:
     """``"servo 5"`` or ``"servos 5, 6"`` for messages."""
@@ -47,9 +43,13 @@ class ServoStatusError(DynamixelError):
     Attributes:
         status: the decoded error byte of the first flagged servo (alarms first).
         data: the payload that came with it (present values are still valid).
+        hardware: the alarm's causes (``"OVERLOAD"``, ``"MOTOR_HALL"``, ...): protocol 1.0
+            error flags, or the protocol 2.0 Hardware Error Status bits the bus read.
     """
 
-    def __init__(self, message: str, *, status: StatusError, data: bytes = b"", **fields):
+    def __init__(self, message: str, *, status: StatusError, data: bytes = b"", hardware: tuple[str, ...] = (),
+                 **fields):
         super().__init__(message, **fields)
         self.status = status
         self.data = data
+        self.hardware = hardware

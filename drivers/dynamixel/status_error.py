@@ -5,7 +5,10 @@ bit 7 as an *alert* (a hardware fault latched in the Hardware Error Status
 register, address 70 on the X-series) and the low seven bits as one error
 number. Errors split three ways for the bus: *transient* ones (the servo saw a
 garbled or unknown packet) are retried; *alarms* (overload, overheating, input
-voltage, alert) are faults of the servo; the rest reject the command.
+voltage, alert) are faults of the servo; the rest reject the command. Under
+protocol 2.0 the cause of an alert is in the Hardware Error Status register
+(:class:`HardwareError`), which the bus reads to name it; :func:`alarm_hint`
+says what to check for each cause.
 """
 
 from __future__ import annotations
@@ -46,10 +49,22 @@ class HardwareError(enum.IntFlag):
     """X-series Hardware Error Status flags (address 70)."""
 
     INPUT_VOLTAGE = 0x01
+    MOTOR_HALL = 0x02
     OVERHEATING = 0x04
     MOTOR_ENCODER = 0x08
     ELECTRICAL_SHOCK = 0x10
     OVERLOAD = 0x20
+
+
+#: What to check per alarm cause (protocol 1.0 error flags and X-series hardware errors share the names).
+ALARM_CHECKS = {
+    "INPUT_VOLTAGE": "the supply voltage against the servo's voltage limits",
+    "MOTOR_HALL": "the motor's hall sensors (the servo needs service)",
+    "OVERHEATING": "the servo's temperature: let it cool, lower its load or duty",
+    "MOTOR_ENCODER": "the motor encoder (the servo needs service)",
+    "ELECTRICAL_SHOCK": "the motor and its driver (a short or a damaged motor)",
+    "OVERLOAD": "the load on the joint: a stall, a collision or a pose beyond the servo's torque",
+}
 
 
 _P1_TRANSIENT = P1Error.CHECKSUM | P1Error.INSTRUCTION
@@ -112,3 +127,11 @@ def decode(protocol: int, raw: int) -> StatusError:
 def hardware_flags(raw: int) -> tuple[str, ...]:
     """Names of the X-series Hardware Error Status bits set in ``raw``."""
     return tuple(f.name for f in HardwareError if raw & f)
+
+
+def alarm_hint(causes: tuple[str, ...], protocol: int) -> str:
+    """What to check for alarm ``causes`` (flag names), and how the alarm clears under ``protocol``."""
+    checks = [ALARM_CHECKS[c] for c in causes if c in ALARM_CHECKS] or [
+        "the servo's load, temperature and supply voltage"]
+    clears = "a power cycle" if protocol == 1 else "REBOOT"
+    return f"{'; '.join(checks)}; the alarm clears by {clears}"

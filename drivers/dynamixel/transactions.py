@@ -9,20 +9,42 @@ reply is awaited in ``select``, which wakes when it comes; a chain of replies
 is slept through but its last :data:`WAKE_EARLY`. Transactions without
 variable content (READ, SYNC_READ, BULK_READ, PING) are planned once (frame,
 reply sizes, timeout) and cached.
+
+How late each complete transaction was past its wire time is kept
+(:class:`Lateness`): a missing reply's error says what allowance it had and
+what the bus measured so far, so a fault and a busy machine read differently.
+A reply whose error byte says the servo saw a garbled instruction (CHECKSUM,
+INSTRUCTION, CRC) is retried; if every attempt ends so, it is reported as that
+status, not as a corrupt reply. A protocol 2.0 alert makes the bus read the
+servo's Hardware Error Status (``hardware_error_address``) and name the cause.
+Each device answers per its status return level (:meth:`Transactions.set_level`):
+at level 1 no WRITE is answered, at level 0 only PING.
 """
 
 from __future__ import annotations
 
+import enum
 import threading
+from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from . import status_error
-from .errors import ALARM_HINT, CorruptReplyError, NoReplyError, ServoStatusError, servos
+from .errors import CorruptReplyError, NoReplyError, ServoStatusError, servos
 from .link import ByteLink
-from .packets import BROADCAST_ID, Packet
+from .packets import BROADCAST_ID, Instruction, Packet
 from .protocol import codec_for
 from .timing import BusTiming
+
+
+class Verdict(enum.Enum):
+    """What one status packet means for its transaction (:meth:`Transactions._verdict`)."""
+
+    CLEAN = "clean"  # an answer
+    FLAGGED = "flagged"  # an answer with error flags to report
+    TRANSIENT = "transient"  # the servo saw a garbled instruction: retried
+    WRONG_SIZE = "wrong size"  # a clean reply that does not fit the request: retried
+
 
 #: How long before a chain of replies should be complete the bus stops sleeping and waits
 #: in ``select`` [s]. ``time.sleep`` ends 20–60 µs late on the project's VM even with 1 ns
@@ -44,6 +66,44 @@ class Plan:
 
 
 @dataclass
+class Lateness:
+    """How late complete transactions were: last reply byte in, minus the wire time's end [s].
+
+    Attributes:
+        worst: the largest lateness seen.
+        recent: the latest :data:`LATENESS_WINDOW` values.
+    """
+
+    worst: float = 0.0
+    recent: deque = field(default_factory=lambda: deque(maxlen=LATENESS_WINDOW))
+
+    def add(self, late: float) -> None:
+        """Record one transaction's lateness [s] (a reply cannot be early: rounding below 0 counts as 0)."""
+        late = max(late, 0.0)
+        self.recent.append(late)
+        if late > self.worst:
+            self.worst = late
+
+    def p99(self) -> float:
+        """99th percentile of :attr:`recent` [s] (0 before any)."""
+        if not self.recent:
+            return 0.0
+        ordered = sorted(self.recent)
+        return ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]
+
+    def describe(self) -> str:
+        """``"replies so far came up to 2.10 ms late, 99 % within 0.80 ms (1024 transactions)"``."""
+        if not self.recent:
+            return "no transaction completed before"
+        return (f"replies so far came up to {self.worst * 1e3:.2f} ms late, 99 % within {self.p99() * 1e3:.2f} ms "
+                f"(last {len(self.recent)} transactions)")
+
+
+#: Transactions whose lateness :class:`Lateness` keeps for its percentile.
+LATENESS_WINDOW = 1024
+
+
+@dataclass
 class BusStats:
     """Counters since the bus opened (for ``Driver.metrics``)."""
 
@@ -53,6 +113,7 @@ class BusStats:
     corrupt: int = 0
     bytes_sent: int = 0
     bytes_received: int = 0
+    lateness: Lateness = field(default_factory=Lateness)
 
 
 class Transactions:
@@ -63,12 +124,14 @@ class Transactions:
         protocol: 1 or 2.
         timing: wire-time model used for timeouts.
         retries: extra attempts after a missing or corrupt reply.
-        status_return_level: what the servos answer (0 PING only, 1 also READ,
-            2 everything, the factory default).
+        status_return_level: what the devices answer unless :meth:`set_level`
+            says otherwise (0 PING only, 1 also READ, 2 everything, the factory default).
+        hardware_error_address: the Hardware Error Status register (protocol 2.0
+            X-series: 70), read to name an alert's cause; None not to read it.
     """
 
     def __init__(self, link: ByteLink, protocol: int, timing: BusTiming, retries: int = 2,
-                 status_return_level: int = 2):
+                 status_return_level: int = 2, hardware_error_address: int | None = None):
         if retries < 0:
             raise ValueError(f"bus retries must be >= 0, got {retries}")
         self.link = link
@@ -77,12 +140,30 @@ class Transactions:
         self.timing = timing
         self.retries = retries
         self.status_return_level = status_return_level
+        self.hardware_error_address = hardware_error_address
+        self.levels: dict[int, int] = {}
         self.stats = BusStats()
         self._parser = self.codec.parser(status=True)
         self._lock = threading.Lock()
         self._plans: dict[tuple, Plan] = {}
         self._dirty = False
         self._line_free = 0.0  # when our last frame leaves the line (link clock) [s]
+
+    def level_of(self, device_id: int) -> int:
+        """The status return level ``device_id`` answers at."""
+        return self.levels.get(device_id, self.status_return_level)
+
+    def set_level(self, device_id: int, level: int) -> None:
+        """``device_id`` answers at status return ``level`` (0, 1 or 2) from now on."""
+        if level not in (0, 1, 2):
+            raise ValueError(f"servo {device_id}: status return level must be 0, 1 or 2, got {level}")
+        self.levels[device_id] = level
+
+    def retime(self, timing: BusTiming) -> None:
+        """Use ``timing`` for the deadlines from now on (planned transactions are planned again)."""
+        with self._lock:
+            self.timing = timing
+            self._plans.clear()
 
     def _plan(self, what: str, frame: bytes, sizes: dict[int, int]) -> Plan:
         """The plan of an encoded instruction answered by ``sizes`` (servo id → data bytes)."""
@@ -147,6 +228,7 @@ class Transactions:
                         got[packet.id] = packet
                         want -= lengths[packet.id]
                 if len(got) == len(lengths):
+                    stats.lateness.add(link.now() - start - plan.expected)
                     break
             elif link.now() >= deadline:
                 break
@@ -167,13 +249,15 @@ class Transactions:
 
         return self._transact(plan(list(ids)), plan)
 
-    def _transact(self, plan: Plan, replan=None, tried: int = 0, corrupt: int = 0) -> dict[int, Packet]:
+    def _transact(self, plan: Plan, replan=None, tried: int = 0, corrupt: int = 0,
+                  rejected: dict[int, Packet] | None = None) -> dict[int, Packet]:
         """Run a planned transaction with retries; ``replan(ids)`` plans the ids still missing (else: resend).
 
         ``tried`` attempts were made elsewhere (:meth:`_read_each`) and count against the retries, as do
-        the ``corrupt`` frames they saw.
+        the ``corrupt`` frames they saw and the replies ``rejected`` for a transient error flag.
         """
         ids = plan.sizes
+        rejected = dict(rejected or {})  # servo id → its last reply flagging a garbled instruction
         with self._lock:
             results: dict[int, Packet] = {}
             flagged = False  # a reply carries error flags
@@ -187,35 +271,48 @@ class Transactions:
                 corrupt += bad
                 for servo_id, packet in got.items():
                     verdict = self._verdict(packet, ids[servo_id])
-                    if verdict is None:
+                    if verdict is Verdict.TRANSIENT:
+                        rejected[servo_id] = packet
+                        continue
+                    if verdict is Verdict.WRONG_SIZE:
                         corrupt += 1
                         continue
-                    flagged |= verdict
+                    flagged |= verdict is Verdict.FLAGGED
                     results[servo_id] = packet
                 if len(results) == len(ids):
                     break
             else:
                 self._drain(plan.timeout)  # nor answer the next request
         if len(results) < len(ids):
-            missing = tuple(i for i in ids if i not in results)
-            tries = f"{self.retries + 1} attempts"
-            if corrupt:
-                raise CorruptReplyError.corrupt_reply(
-                    servos(missing), f"to {plan.what} ({corrupt} bad frames, {tries})", ids=missing)
-            raise NoReplyError.no_reply(servos(missing), f"to {plan.what} ({tries})", ids=missing)
+            raise self._failed(plan, tuple(i for i in ids if i not in results), corrupt, rejected)
         if flagged:
             self._check_errors(plan.what, results)
         return results
 
-    def _verdict(self, packet: Packet, size: int) -> bool | None:
-        """Whether a reply carries error flags (True), is clean (False) or must be retried (None).
+    def _failed(self, plan: Plan, missing: tuple[int, ...], corrupt: int, rejected: dict[int, Packet]):
+        """The error of ``missing`` servos after the last attempt: a flagged status, corrupt or missing replies."""
+        tries = f"{self.retries + 1} attempts"
+        garbled = [i for i in missing if i in rejected]
+        if garbled:
+            status = status_error.decode(self.protocol, rejected[garbled[0]].error)
+            return ServoStatusError.status(
+                servos(garbled), f"{status} in reply to {plan.what} on its last attempt ({tries}): it received the "
+                "instruction garbled", ids=garbled, status=status, data=rejected[garbled[0]].data,
+                hint="noise on the line to the servo: cabling, termination, the baud rate")
+        if corrupt:
+            return CorruptReplyError.corrupt_reply(
+                servos(missing), f"to {plan.what} ({corrupt} bad frames, {tries})", ids=missing)
+        allowance = (plan.timeout - plan.expected) * 1e3
+        return NoReplyError.no_reply(
+            servos(missing), f"to {plan.what} ({tries}, each allowed {allowance:.1f} ms past its "
+            f"{plan.expected * 1e3:.2f} ms of wire time; {self.stats.lateness.describe()})", ids=missing)
 
-        Retried: a transient error (the servo saw a garbled instruction) or a clean reply of the wrong size.
-        """
+    def _verdict(self, packet: Packet, size: int) -> Verdict:
+        """What ``packet``, a reply of ``size`` data bytes, means (see :class:`Verdict`)."""
         error = packet.params[0]
         if error:
-            return None if status_error.decode(self.protocol, error).transient else True
-        return False if len(packet.params) == 1 + size else None
+            return Verdict.TRANSIENT if status_error.decode(self.protocol, error).transient else Verdict.FLAGGED
+        return Verdict.CLEAN if len(packet.params) == 1 + size else Verdict.WRONG_SIZE
 
     def _drain(self, quiet: float) -> None:
         """Discard input until the line has been quiet for ``quiet`` seconds (at most twice that).
@@ -237,19 +334,41 @@ class Transactions:
         self._dirty = False
 
     def _check_errors(self, what: str, results: dict[int, Packet]) -> None:
-        """Raise :class:`ServoStatusError` for the flagged replies, alarms first."""
+        """Raise :class:`ServoStatusError` for the flagged replies, alarms first (an alert's cause read and named)."""
         bad = [(i, p) for i, p in results.items() if p.error]
         bad.sort(key=lambda item: not status_error.decode(self.protocol, item[1].error).alarm)
         servo_id, packet = bad[0]
         status = status_error.decode(self.protocol, packet.error)
         also = f" (also servo {', '.join(str(i) for i, _ in bad[1:])})" if len(bad) > 1 else ""
-        hint = (ALARM_HINT if status.alarm
+        causes: tuple[str, ...] = ()
+        detail = f"{status} in reply to {what}{also}"
+        if status.alarm and self.protocol == 1:
+            causes = tuple(n for n in status.names if n in status_error.ALARM_CHECKS)
+        elif status.alarm and self.hardware_error_address is not None:
+            raw = self._hardware_error(servo_id)
+            if raw is None:
+                detail += " (its Hardware Error Status did not answer)"
+            else:
+                causes = status_error.hardware_flags(raw)
+                detail = (f"{status}: hardware error {'+'.join(causes) or 'none set'} (Hardware Error Status "
+                          f"0x{raw:02X}) in reply to {what}{also}")
+        hint = (status_error.alarm_hint(causes, self.protocol) if status.alarm
                 else "the instruction's address, length and value against the servo's control table")
-        raise ServoStatusError.status(servos([servo_id]), f"{status} in reply to {what}{also}",
-                                      ids=[i for i, _ in bad], hint=hint, status=status, data=packet.data)
+        raise ServoStatusError.status(servos([servo_id]), detail, ids=[i for i, _ in bad], hint=hint, status=status,
+                                      data=packet.data, hardware=causes)
+
+    def _hardware_error(self, servo_id: int) -> int | None:
+        """The Hardware Error Status byte of ``servo_id`` (one attempt; its reply is flagged too), or None."""
+        frame = self.codec.encode(servo_id, Instruction.READ, self._addr(self.hardware_error_address, 1))
+        with self._lock:
+            got, _ = self._exchange(self._plan("READ(Hardware Error Status)", frame, {servo_id: 1}))
+            if servo_id not in got:
+                self._drain(self.timing.timeout(len(frame), self.codec.status_overhead + 1, 1))
+        packet = got.get(servo_id)
+        return packet.data[0] if packet is not None and len(packet.data) == 1 else None
 
     def _replies_to(self, device_id: int, level: int) -> bool:
-        return device_id != BROADCAST_ID and self.status_return_level >= level
+        return device_id != BROADCAST_ID and self.level_of(device_id) >= level
 
     def _addr(self, address: int, size: int) -> bytes:
         if self.protocol == 1:

@@ -6,7 +6,9 @@ It is pure bus logic — no pty, no clock beyond the ``now`` it is given — so
 the pty server (:mod:`.server`) and the in-memory link (:mod:`.link`) share it. Devices answer per the status
 return level (PING always, reads from level 1, everything at level 2) and
 never to broadcast writes; a device whose baud register does not match the
-line, or that fault injection removed, neither acts nor answers.
+line, or that fault injection removed, neither acts nor answers. The chain
+counts its cycles (goal-position group writes, one per control tick) and
+injects the faults scheduled for them (:meth:`ServoChain.inject`).
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ from ..models import servo_model
 from ..packets import BROADCAST_ID, Instruction, Packet
 from ..protocol import codec_for
 from ..sensor_node import NODE_TABLES
+from ..status_error import P2_ALERT, P1Error, P2Error
 from ..timing import BITS_PER_BYTE
 from .backend import ServoJoints
 from .device import EmulatedDevice, EmulatedServo, Outcome
-from .faults import FaultInjector, ReplyFate
+from .faults import Fault, FaultInjector, ReplyFate, check_fault
 from .sensors import EmulatedSensorNode
 
 #: Servo model used when none is given, per protocol.
@@ -89,6 +92,9 @@ class ServoChain:
         baud: line rate [bit/s]; devices set to another rate stay deaf.
         backend: physics behind the servos and sensor nodes.
         faults: fault plans consulted per packet.
+
+    Attributes:
+        cycles: goal-position group writes handled (the driver's control ticks).
     """
 
     def __init__(
@@ -103,6 +109,7 @@ class ServoChain:
         self.faults = faults
         #: Wire time of one byte [s].
         self.byte_time = BITS_PER_BYTE / baud
+        self.cycles = 0
         self._reindex()
 
     @classmethod
@@ -143,6 +150,11 @@ class ServoChain:
             if isinstance(device, EmulatedServo):
                 device.hold_position()
 
+    def inject(self, fault: Fault) -> None:
+        """Inject a parsed ``fault`` now; ``ValueError`` names what does not fit this chain (:func:`.check_fault`)."""
+        check_fault(fault, self.by_id, self.protocol)
+        self.faults.apply(fault, sorted(self.by_id))
+
     def _reindex(self) -> None:
         self.by_id = {d.id: d for d in self.devices}
         self.servos = {d.id: d.state for d in self.devices if isinstance(d, EmulatedServo)}
@@ -152,6 +164,7 @@ class ServoChain:
         if device is None or not device.hears(self.baud) or not self.faults.present(device_id):
             return None
         device.set_alarms(self.faults.alarms(device_id))
+        device.encoder_offset = self.faults.encoder_offset(device_id)
         return device
 
     def _status(
@@ -162,10 +175,19 @@ class ServoChain:
         fate = self.faults.fate(reply_id)
         if fate is ReplyFate.DROP:
             return None
-        frame = self.codec.encode_status(reply_id, device.error_byte(outcome), data)
+        frame = self.codec.encode_status(reply_id, self._flagged(reply_id, device.error_byte(outcome)), data)
         if fate is ReplyFate.CORRUPT:
             frame = frame[:-1] + bytes((frame[-1] ^ 0x5A,))
         return Reply(device, frame)
+
+    def _flagged(self, device_id: int, error: int) -> int:
+        """``error`` with the injected error flags of ``device_id`` (protocol 2.0: its error number replaced)."""
+        flags = self.faults.error_flags(device_id)
+        if not flags:
+            return error
+        if self.protocol == 1:
+            return error | sum(int(P1Error[name.upper()]) for name in flags)
+        return (error & P2_ALERT) | int(P2Error[flags[0].upper()])
 
     # -- parameter parsing ----------------------------------------------------------------
 
@@ -193,6 +215,8 @@ class ServoChain:
         Group reads return a generator: each reply is made when the emulator is ready to send it.
         """
         inst = packet.instruction
+        for fault in self.faults.due(self.cycles):
+            self.inject(fault)
         try:
             if inst in (Instruction.SYNC_WRITE, Instruction.BULK_WRITE):
                 return self._group_write(packet, now)
@@ -298,6 +322,7 @@ class ServoChain:
             if device.write(address, data) is Outcome.OK and isinstance(device, EmulatedServo):
                 goal = device.table["goal_position"]
                 tick |= address < goal.end and goal.address < address + len(data)
+        self.cycles += tick
         self._sync(now, tick)
         return []
 

@@ -4,10 +4,12 @@ A device validates reads and writes against its :class:`~..control_table.Control
 (access, range, EEPROM lock, angle limits), keeps a staged REG_WRITE, and
 composes the status error byte of its protocol. :class:`EmulatedServo` maps
 goal/torque/speed registers to a :class:`~.backend.ServoState` and present
-registers back from it; alarms (overload, overheating, input voltage) set the
-error bits, latch the X-series Hardware Error Status and, when the Shutdown
-register says so, drop the torque. :class:`EmulatedSensorNode` serves a data
-block filled from the backend.
+registers back from it; alarms set the error bits (protocol 1.0 has bits for
+overload, overheating and input voltage; protocol 2.0 an alert bit), latch the
+X-series Hardware Error Status (which also has motor hall, motor encoder and
+electrical shock) and, when the Shutdown register says so, drop the torque. An
+encoder offset (fault injection) shifts the present position a servo reports.
+:class:`EmulatedSensorNode` serves a data block filled from the backend.
 """
 
 from __future__ import annotations
@@ -41,12 +43,11 @@ _P2_CODE = {
     Outcome.LENGTH: P2Error.DATA_LENGTH, Outcome.LIMIT: P2Error.DATA_LIMIT, Outcome.INSTRUCTION: P2Error.INSTRUCTION,
     Outcome.CHECKSUM: P2Error.CRC,
 }
-#: Alarm names and their bit in the RX Shutdown / X Hardware Error Status registers.
-ALARM_BITS = {
-    "input_voltage": int(HardwareError.INPUT_VOLTAGE),
-    "overheating": int(HardwareError.OVERHEATING),
-    "overload": int(HardwareError.OVERLOAD),
-}
+#: Alarm names and their bit in the X-series Hardware Error Status and Shutdown registers.
+HARDWARE_BITS = {f.name.lower(): int(f) for f in HardwareError}
+#: The alarms a protocol 1.0 error byte (and the RX Shutdown register) has a bit for.
+P1_ALARM_BITS = {"input_voltage": int(P1Error.INPUT_VOLTAGE), "overheating": int(P1Error.OVERHEATING),
+                 "overload": int(P1Error.OVERLOAD)}
 
 
 class EmulatedDevice:
@@ -67,6 +68,8 @@ class EmulatedDevice:
         self.protocol = protocol
         self.memory = table.defaults()
         self.alarms: frozenset[str] = frozenset()
+        #: Raw counts added to the present position it reports (an encoder fault).
+        self.encoder_offset = 0
         self.registered: tuple[int, bytes] | None = None
         #: Current id (kept in step with the id register).
         self.id = device_id
@@ -109,10 +112,18 @@ class EmulatedDevice:
 
     def error_byte(self, outcome: Outcome) -> int:
         """Status error byte for ``outcome`` plus the alarms in force."""
-        alarm_bits = sum(ALARM_BITS[a] for a in self.alarms)
         if self.protocol == 1:
-            return int(_P1_CODE[outcome]) | alarm_bits
-        return int(_P2_CODE[outcome]) | (P2_ALERT if alarm_bits else 0)
+            return int(_P1_CODE[outcome]) | sum(P1_ALARM_BITS.get(a, 0) for a in self.alarms)
+        return int(_P2_CODE[outcome]) | (P2_ALERT if self.alarms else 0)
+
+    def alarm_bits(self, alarms: frozenset[str]) -> int:
+        """``alarms`` as this model's Shutdown and Hardware Error Status bits (X-series), else protocol 1.0's."""
+        bits = HARDWARE_BITS if "hardware_error_status" in self.table else P1_ALARM_BITS
+        return sum(bits.get(a, 0) for a in alarms)
+
+    def reportable(self) -> frozenset[str]:
+        """The alarms this device can report."""
+        return frozenset(HARDWARE_BITS if "hardware_error_status" in self.table else P1_ALARM_BITS)
 
     # -- instructions ---------------------------------------------------------------------
 
@@ -253,7 +264,7 @@ class EmulatedServo(EmulatedDevice):
         self.motion_changed = True
 
     def _apply_torque(self) -> None:
-        shutdown = self.raw("shutdown") & sum(ALARM_BITS[a] for a in self.alarms)
+        shutdown = self.raw("shutdown") & self.alarm_bits(self.alarms)
         if shutdown:
             self.set_raw("torque_enable", 0)
         self.state.torque_enabled = bool(self.raw("torque_enable"))
@@ -263,9 +274,8 @@ class EmulatedServo(EmulatedDevice):
         if alarms == self.alarms:
             return
         self.alarms = alarms
-        bits = sum(ALARM_BITS[a] for a in alarms)
         if "hardware_error_status" in self.table:
-            self.set_raw("hardware_error_status", bits)
+            self.set_raw("hardware_error_status", self.alarm_bits(alarms))
         hot = "overheating" in alarms
         self.set_raw("present_temperature", self.raw("temperature_limit") + 5 if hot else 32)
         low = "input_voltage" in alarms
@@ -281,7 +291,7 @@ class EmulatedServo(EmulatedDevice):
             return
         table, state = self.table, self.state
         position = table["present_position"]
-        raw = position.from_si(state.position)
+        raw = position.from_si(state.position) + self.encoder_offset
         if "cw_angle_limit" in table:  # RX position reads saturate at the ends of the 300° range
             raw = min(max(raw, 0), 1023)
         self.set_raw("present_position", raw)
