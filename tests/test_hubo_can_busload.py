@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -58,3 +59,22 @@ def test_meter_load_per_cycle():
     assert summary["load"] == per_cycle / 5000
     assert summary["peak_cycle_load"] == per_cycle / 5000
     assert summary["load_worst_case_stuffing"] >= summary["load"]
+
+
+def test_exact_stuffing_sampled_one_cycle_in_n_worst_case_in_every_cycle():
+    frames = [Frame(0x10 + i, bytes([i, 0xFF, 0x00, i * 7 % 256, 0x55, 0xAA])) for i in range(9)]
+    every, sampled = BusMeter(exact_every=1), BusMeter(exact_every=3)
+    for cycle in range(6):
+        for frame in frames[: 3 + cycle]:  # cycles carry 3, 4, ... 8 frames
+            every.add(frame)
+            sampled.add(frame)
+        every.end_cycle()
+        sampled.end_cycle()
+    exact = [sum(frame_bits(f) for f in frames[: 3 + c]) for c in range(6)]
+    assert every.bits == sum(exact) and sampled.bits == exact[0] + exact[3] and sampled.exact_cycles == 2
+    worst = sum(frame_bits(f, "worst") for c in range(6) for f in frames[: 3 + c])
+    assert sampled.worst_bits == every.worst_bits == worst
+    summary = sampled.summary(0.005)
+    assert summary["load"] == pytest.approx((exact[0] + exact[3]) / 2 / 5000)
+    assert summary["peak_cycle_load"] == exact[3] / 5000
+    assert summary["peak_cycle_load_worst_case_stuffing"] == every.summary(0.005)["peak_cycle_load_worst_case_stuffing"]

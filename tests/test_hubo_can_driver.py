@@ -152,7 +152,7 @@ def test_imu_mapping():
 
 
 def test_frame_budget_and_bus_load_match_the_emulator():
-    with driven("hubo2") as (driver, state, robot):
+    with driven("hubo2", exact_load_every=1) as (driver, state, robot):
         robot.emulator.reset_stats()
         driver.io.reset_counts()
         cycles(driver, state, 100)
@@ -173,14 +173,14 @@ def test_frame_budget_and_bus_load_match_the_emulator():
 
 
 def test_bus_load_is_the_sum_of_frame_bits():
-    with driven() as (driver, state, robot):
+    with driven(exact_load_every=1) as (driver, state, robot):
         driver.io.reset_counts()
         sent = []
         original = driver.io.send
 
-        def spy(bus, frame, category):
+        def spy(bus, frame, category, message=None):
             sent.append((bus, frame))
-            original(bus, frame, category)
+            original(bus, frame, category, message)
 
         driver.io.send = spy
         cycles(driver, state, 20)

@@ -36,6 +36,11 @@ from conductor_platforms.hubo_can_boards import HuboCanTable
 ReplyKey = tuple[str, str, int]
 
 
+def as_message(frame: Frame) -> can.Message:
+    """``frame`` as a python-can message (standard id)."""
+    return can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False)
+
+
 def reply_key(reply: Reply) -> ReplyKey:
     """The key a reply is expected under."""
     first = reply.value[0] if reply.kind == "encoder" else 0
@@ -66,13 +71,15 @@ class BusIO:
         table: the robot's boards (joint names for error messages).
         link: bus 0 and bus 1.
         names: human names of the buses for messages (e.g. the channels).
+        exact_every: the meters count exact bit stuffing in one cycle of this many (:class:`BusMeter`).
     """
 
-    def __init__(self, table: HuboCanTable, link: FrameLink, names: Sequence[str]):
+    def __init__(self, table: HuboCanTable, link: FrameLink, names: Sequence[str], exact_every: int = 1):
         self.table = table
         self.link = link
         self.names = list(names)
-        self.meters = [BusMeter(table.bitrate) for _ in self.names]
+        self.exact_every = exact_every
+        self.meters = [BusMeter(table.bitrate, exact_every) for _ in self.names]
         self.categories = [Counter() for _ in self.names]
         self.decoders = [ReplyDecoder(table, bus) for bus in range(len(self.names))]
         self.unexpected = 0
@@ -98,8 +105,8 @@ class BusIO:
         boards = [b.name for b in self.table.boards if b.bus == bus]
         return boards, [j.joint for j in self.table.joints if j.board in boards]
 
-    def send(self, bus: int, frame: Frame, category: str) -> None:
-        """Send ``frame`` on ``bus``.
+    def send(self, bus: int, frame: Frame, category: str, message: can.Message | None = None) -> None:
+        """Send ``frame`` on ``bus`` (``message``: the frame as a python-can message, if made already).
 
         Raises:
             DriverError: ``transport_lost`` naming the bus when the send fails or
@@ -108,7 +115,7 @@ class BusIO:
         if self.down[bus] is not None:
             raise self._lost(bus, f"{frame} not sent: the bus is down ({self.down[bus]})")
         try:
-            self.link.send(bus, can.Message(arbitration_id=frame.can_id, data=frame.data, is_extended_id=False))
+            self.link.send(bus, message or as_message(frame))
         except (TransportLost, can.CanError) as exc:
             self.mark_down(bus, f"transport lost: {exc}")
             raise self._lost(bus, f"send of {frame}: {exc}") from exc
@@ -153,9 +160,8 @@ class BusIO:
         replies: dict[ReplyKey, Reply] = {}
         heard: set[int] = set()
         latency = 0.0
-        while not expected <= replies.keys():
-            if link.now() >= deadline:
-                break
+        waiting = set(expected)
+        while waiting:
             item = self._receive(deadline)
             if item is None:
                 break
@@ -165,9 +171,10 @@ class BusIO:
                 continue
             key = reply_key(reply)
             replies[key] = reply
-            if key in expected:
+            if key in waiting:
+                waiting.discard(key)
                 latency = link.now() - start
-        return Exchange(replies, expected - replies.keys(), latency, heard)
+        return Exchange(replies, waiting, latency, heard)
 
     def _account(self, bus: int, msg: can.Message) -> Frame | None:
         if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or msg.dlc > 8:
@@ -214,5 +221,5 @@ class BusIO:
 
     def reset_counts(self) -> None:
         """Start the meters and frame categories afresh (after bring-up)."""
-        self.meters = [BusMeter(self.table.bitrate) for _ in self.names]
+        self.meters = [BusMeter(self.table.bitrate, self.exact_every) for _ in self.names]
         self.categories = [Counter() for _ in self.names]

@@ -94,11 +94,14 @@ def _exact_bits(can_id: int, data: bytes) -> int:
     return nbits + stuff_bits(region, nbits) + _TAIL_BITS
 
 
+#: Worst-case-stuffing bits of a data frame by its data length.
+WORST_BITS = tuple(47 + 8 * n + (34 + 8 * n - 1) // 4 for n in range(9))
+
+
 def frame_bits(frame: Frame, stuffing: Stuffing = "exact") -> int:
     """Bits ``frame`` occupies on the bus, including the interframe space."""
-    n = frame.dlc
     if stuffing == "worst":
-        return 47 + 8 * n + (34 + 8 * n - 1) // 4
+        return WORST_BITS[len(frame.data)]
     return _exact_bits(frame.can_id, bytes(frame.data))
 
 
@@ -106,60 +109,76 @@ def frame_bits(frame: Frame, stuffing: Stuffing = "exact") -> int:
 class BusMeter:
     """Counts the frames of one bus and their bus time, per control cycle.
 
+    Worst-case stuffing depends on the data length only and is counted for every
+    frame. Exact stuffing depends on every bit (13.7 µs of Python per frame on
+    the project's machine, as much as the rest of the driver's work on it), so
+    it is counted in one cycle of every ``exact_every``, cycle 0 first; the exact
+    figures (``bits``, ``load``, ``peak_cycle_load``) are those of the sampled cycles.
+
     Attributes:
         bitrate: bus bit rate [bit/s].
+        exact_every: exact stuffing is counted in one cycle of this many.
         frames: frames counted so far.
-        bits: bits with exact stuffing.
+        bits: bits with exact stuffing, in the sampled cycles (the open one too).
         worst_bits: bits with worst-case stuffing.
         cycles: cycles closed with :meth:`end_cycle`.
-        peak_cycle_bits: most exact bits in one cycle.
+        exact_cycles: closed cycles whose exact bits were counted.
+        peak_cycle_bits: most exact bits in one sampled cycle.
         peak_cycle_worst_bits: most worst-case-stuffing bits in one cycle.
         peak_cycle_frames: most frames in one cycle.
     """
 
     bitrate: int = 1_000_000
+    exact_every: int = 1
     frames: int = 0
     bits: int = 0
     worst_bits: int = 0
     cycles: int = 0
+    exact_cycles: int = 0
     peak_cycle_bits: int = 0
     peak_cycle_worst_bits: int = 0
     peak_cycle_frames: int = 0
     _cycle_bits: int = 0
     _cycle_worst_bits: int = 0
     _cycle_frames: int = 0
+    _exact: bool = True  # the open cycle is sampled
 
-    def add(self, frame: Frame) -> int:
-        """Count one frame; returns its exact bits."""
-        bits = frame_bits(frame)
-        worst = frame_bits(frame, "worst")
+    def add(self, frame: Frame) -> None:
+        """Count one frame."""
+        worst = WORST_BITS[len(frame.data)]
         self.frames += 1
-        self.bits += bits
         self.worst_bits += worst
-        self._cycle_bits += bits
         self._cycle_worst_bits += worst
         self._cycle_frames += 1
-        return bits
+        if self._exact:
+            bits = _exact_bits(frame.can_id, bytes(frame.data))
+            self.bits += bits
+            self._cycle_bits += bits
 
     def end_cycle(self) -> None:
         """Close the current control cycle."""
         self.cycles += 1
-        self.peak_cycle_bits = max(self.peak_cycle_bits, self._cycle_bits)
         self.peak_cycle_worst_bits = max(self.peak_cycle_worst_bits, self._cycle_worst_bits)
         self.peak_cycle_frames = max(self.peak_cycle_frames, self._cycle_frames)
+        if self._exact:
+            self.exact_cycles += 1
+            self.peak_cycle_bits = max(self.peak_cycle_bits, self._cycle_bits)
         self._cycle_bits = self._cycle_worst_bits = self._cycle_frames = 0
+        self._exact = self.cycles % self.exact_every == 0
 
     def summary(self, period: float) -> dict[str, float]:
         """Load figures for a control ``period`` [s]: fractions of the bus capacity."""
-        capacity = self.bitrate * period * max(self.cycles, 1)
+        per_cycle = self.bitrate * period
+        cycles, sampled = max(self.cycles, 1), max(self.exact_cycles, 1)
         return {
             "frames": self.frames,
             "cycles": self.cycles,
-            "frames_per_cycle": self.frames / max(self.cycles, 1),
-            "bits_per_cycle": self.bits / max(self.cycles, 1),
-            "load": self.bits / capacity,
-            "load_worst_case_stuffing": self.worst_bits / capacity,
-            "peak_cycle_load": self.peak_cycle_bits / (self.bitrate * period),
-            "peak_cycle_load_worst_case_stuffing": self.peak_cycle_worst_bits / (self.bitrate * period),
+            "frames_per_cycle": self.frames / cycles,
+            "bits_per_cycle": self.bits / sampled,
+            "load": self.bits / (per_cycle * sampled),
+            "load_worst_case_stuffing": self.worst_bits / (per_cycle * cycles),
+            "peak_cycle_load": self.peak_cycle_bits / per_cycle,
+            "peak_cycle_load_worst_case_stuffing": self.peak_cycle_worst_bits / per_cycle,
             "peak_cycle_frames": self.peak_cycle_frames,
+            "exact_stuffing_cycles": self.exact_cycles,
         }

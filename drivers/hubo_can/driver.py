@@ -56,7 +56,7 @@ from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.link import CanLink, FrameLink
 from conductor_drivers.hubo_can.poll import Poller
 from conductor_drivers.hubo_can.schedule import PollSchedule
-from conductor_drivers.hubo_can.state_map import BoardMap, board_maps, reference_frames
+from conductor_drivers.hubo_can.state_map import BoardMap, References, board_maps
 from conductor_drivers.hubo_can.tables import board_table
 from conductor_drivers.hubo_can.transport import open_buses
 from conductor_platforms.hubo_can_boards import MOTOR_TORQUE_CONSTANT
@@ -92,6 +92,9 @@ class HuboCanOptions:
         bus_budget: share of each bus's bit times per control cycle the driver
             plans to fill, worst-case bit stuffing, references included; current
             polls wait for a cycle with room (a share, 0.6 = 60 %).
+        exact_load_every: the bus meters count exact bit stuffing in one cycle of
+            this many (worst-case stuffing in every cycle): exact stuffing costs
+            14 µs of Python per frame, 0.5 ms of a cycle's 1 ms budget.
     """
 
     interface: Literal["socketcan", "virtual", "remote"] = "socketcan"
@@ -109,6 +112,7 @@ class HuboCanOptions:
     max_joint_step: float = field(default=0.35, metadata={"min": 0.001, "max": 10.0})
     torque_constant: float = field(default=MOTOR_TORQUE_CONSTANT, metadata={"min": 1e-5, "max": 10.0})
     bus_budget: float = field(default=0.6, metadata={"min": 0.05, "max": 1.0})
+    exact_load_every: int = field(default=10, metadata={"min": 1, "max": 10000})
 
     def __post_init__(self) -> None:
         if len(self.channels) != 2:
@@ -140,6 +144,7 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         #: What bring-up tolerated (a board without an info or current reply), also in :meth:`metrics`.
         self.bringup_warnings: list[str] = []
         self.schedule = self._schedule()
+        self._references = References(self.maps)
         self._close_errors: list[str] = []
         self._final_metrics: dict[str, Any] = {}
 
@@ -164,7 +169,7 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         except Exception as exc:  # python-can raises interface-specific errors (CanError, OSError, ...)
             raise DriverError.cannot_open(f"{opts.interface} buses {', '.join(opts.channels)}", str(exc), hint=(
                 f"the interfaces are up (`ip link`), or without hardware: {self.emulate_command}")) from exc
-        self.io = BusIO(self.table, link, opts.channels)
+        self.io = BusIO(self.table, link, opts.channels, opts.exact_load_every)
         self.poller = Poller(self.io, self.maps, self.context.period, opts.max_joint_step, opts.torque_constant)
         hint = (f"power and CAN wiring of these boards and the bitrate ({self.table.bitrate / 1e6:g} Mbit/s) on "
                 f"{', '.join(opts.channels)}; without hardware: {self.emulate_command}")
@@ -237,8 +242,8 @@ class HuboCanDriver(Driver[HuboCanOptions]):
         if self.hold_pose is None and np.all(np.isfinite(pos)):
             self.hold_pose = np.clip(pos, self.lower, self.upper)
         if self.hold_pose is not None:
-            for bm in self.maps:
-                for frame in reference_frames(bm, self.hold_pose):
+            for bm, frames in self._references.frames(self.hold_pose):
+                for frame in frames:
                     self._send_quietly(bm.board.bus, frame)
 
     def _limp(self) -> None:
@@ -304,12 +309,11 @@ class HuboCanDriver(Driver[HuboCanOptions]):
             self._note_safe_state_error(exc)
 
     def _send_references(self, rad: np.ndarray) -> None:
-        for bm in self.maps:
-            try:
-                frames = reference_frames(bm, rad)
-            except ValueError as exc:
-                raise DriverError.setup(f"board {bm.board.name}", f"reference does not encode: {exc}",
-                                        ids=[bm.board.bno], joints=[j.joint for j, _ in bm.joints],
-                                        hint="the board table's gear ratios and encoder resolution") from exc
+        try:
+            boards = self._references.frames(rad)
+        except ValueError as exc:
+            raise DriverError.setup(self.name, f"a reference does not encode: {exc}",
+                                    hint="the board table's gear ratios and encoder resolution") from exc
+        for bm, frames in boards:
             for frame in frames:
                 self.io.send(bm.board.bus, frame, "reference")

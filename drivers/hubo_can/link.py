@@ -71,7 +71,7 @@ class CanLink:
         self.buses = list(buses)
         #: Why each bus's transport failed (None while it works).
         self.lost: list[str | None] = [None] * len(self.buses)
-        self._inbox: queue.Queue[tuple[int, can.Message | None]] = queue.Queue()
+        self._inbox: queue.SimpleQueue[tuple[int, can.Message | None]] = queue.SimpleQueue()
         self._stop = threading.Event()
         self._threads = [threading.Thread(target=self._receive_thread, args=(i, bus), daemon=True,
                                           name=f"hubo-can receive bus {i}") for i, bus in enumerate(self.buses)]

@@ -19,12 +19,14 @@ from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import can
 import numpy as np
 
 from conductor.errors import DriverError
 from conductor_drivers.hubo_can import commands
-from conductor_drivers.hubo_can.bus_io import BusIO, Exchange, ReplyKey
+from conductor_drivers.hubo_can.bus_io import BusIO, Exchange, ReplyKey, as_message
 from conductor_drivers.hubo_can.codec import PARTS_5CH, encoder_parts
+from conductor_drivers.hubo_can.frame import Frame
 from conductor_drivers.hubo_can.state_map import BoardMap, ft_values, imu_values
 from conductor_drivers.hubo_can.status import MotorStatus
 from conductor_platforms.hubo_can_boards import SensorBoard
@@ -74,6 +76,8 @@ class Poller:
         self.timeouts = 0
         self.max_latency = 0.0
         self._bus = {bm.board.name: bm.board.bus for bm in maps} | {s.sensor: s.bus for s in io.table.sensors}
+        self._maps = {bm.board.name: bm for bm in maps}
+        self._requests = self._prepare_requests()
 
     def exchange(self, *, timeout: float, encoders: Sequence[BoardMap] | None = None,
                  ft: Sequence[SensorBoard] = (), imu: Sequence[SensorBoard] = (), currents: Sequence[BoardMap] = (),
@@ -115,26 +119,36 @@ class Poller:
         io = self.io
         io.drain()
         expected: set[ReplyKey] = set()
-        for bm in self.maps if encoders is None else encoders:
-            parts = encoder_parts(bm.board)
-            for part in range(parts):
-                io.send(bm.board.bus, commands.encoder_request(bm.board.bno, part if parts > 1 else None), "encoder")
-                expected.add(("encoder", bm.board.name, PARTS_5CH[part][0] if parts > 1 else 0))
-        for s in ft:
-            io.send(s.bus, commands.ft_request(s.sbno), "ft")
-            expected.add(("ft", s.sensor, 0))
-        for s in imu:
-            io.send(s.bus, commands.imu_request(s.sbno), "imu")
-            expected.add(("imu", s.sensor, 0))
-        for bm in status:
-            io.send(bm.board.bus, commands.status_request(bm.board.bno), "status")
-            expected.add(("status", bm.board.name, 0))
-        for bm in currents:
-            io.send(bm.board.bus, commands.current_request(bm.board.bno), "current")
-            expected.add(("current", bm.board.name, 0))
+        asked = [("encoder", bm.board.name) for bm in (self.maps if encoders is None else encoders)]
+        asked += [("ft", s.sensor) for s in ft] + [("imu", s.sensor) for s in imu]
+        asked += [("status", bm.board.name) for bm in status] + [("current", bm.board.name) for bm in currents]
+        for what in asked:
+            for bus, frame, message, key in self._requests[what]:
+                io.send(bus, frame, what[0], message)
+                expected.add(key)
         result = io.collect(expected, timeout)
         self.max_latency = max(self.max_latency, result.latency)
         return result
+
+    def _prepare_requests(self) -> dict[tuple[str, str], list[tuple[int, Frame, can.Message, ReplyKey]]]:
+        """Every request frame the driver sends, made once: (kind, source) → (bus, frame, message, reply key)."""
+        out: dict[tuple[str, str], list[tuple[int, Frame, can.Message, ReplyKey]]] = {}
+
+        def add(kind: str, source: str, bus: int, frame: Frame, first: int = 0) -> None:
+            out.setdefault((kind, source), []).append((bus, frame, as_message(frame), (kind, source, first)))
+
+        for bm in self.maps:
+            board = bm.board
+            parts = encoder_parts(board)
+            for part in range(parts):
+                add("encoder", board.name, board.bus, commands.encoder_request(board.bno, part if parts > 1 else None),
+                    PARTS_5CH[part][0] if parts > 1 else 0)
+            add("status", board.name, board.bus, commands.status_request(board.bno))
+            add("current", board.name, board.bus, commands.current_request(board.bno))
+        for s in self.io.table.sensors:
+            request = commands.ft_request if s.kind == "ft" else commands.imu_request
+            add(s.kind, s.sensor, s.bus, request(s.sbno))
+        return out
 
     def _missing_error(self, result: Exchange, timeout: float) -> DriverError:
         """``no_reply`` naming every board whose replies are missing, or ``bus_off`` for a bus silent as a whole."""
@@ -170,28 +184,28 @@ class Poller:
     def _decode(self, replies: dict, ft: list[SensorBoard], imu: list[SensorBoard], running: bool,
                 velocity: bool) -> None:
         r = self.readings
-        for bm in self.maps:
-            name = bm.board.name
-            status = replies.get(("status", name, 0))
-            if status is not None:
-                self._check_status(bm, status.value, running)
-                r.status[name] = status.value
-            current = replies.get(("current", name, 0))
-            if current is not None:
-                for joint, index in bm.joints:
-                    r.tau[index] = current.value.amps[joint.channel] * self.torque_constant * joint.gear_ratio
+        counts: dict[str, dict[int, int]] = {}
+        for (kind, source, _), reply in replies.items():
+            if kind == "encoder":
+                first, values = reply.value
+                board = counts.setdefault(source, {})
+                for i, v in enumerate(values):
+                    board[first + i] = v
+            elif kind == "status":
+                bm = self._maps[source]
+                self._check_status(bm, reply.value, running)
+                r.status[source] = reply.value
+            elif kind == "current":
+                for joint, index in self._maps[source].joints:
+                    r.tau[index] = reply.value.amps[joint.channel] * self.torque_constant * joint.gear_ratio
         new_pos = r.pos.copy()
         updated = np.zeros(len(new_pos), dtype=bool)
-        for bm in self.maps:
-            counts = {}
-            for key, reply in replies.items():
-                if key[0] == "encoder" and key[1] == bm.board.name:
-                    first, values = reply.value
-                    counts.update({first + i: v for i, v in enumerate(values)})
-            for joint, index in bm.joints:
-                if joint.channel in counts:
-                    r.counts[(bm.board.name, joint.channel)] = counts[joint.channel]
-                    new_pos[index] = joint.to_rad(counts[joint.channel])
+        for name, board_counts in counts.items():
+            for joint, index in self._maps[name].joints:
+                value = board_counts.get(joint.channel)
+                if value is not None:
+                    r.counts[(name, joint.channel)] = value
+                    new_pos[index] = joint.to_rad(value)
                     updated[index] = True
         if velocity:
             self.age += 1

@@ -64,24 +64,42 @@ def board_maps(platform: Platform, table: HuboCanTable) -> list[BoardMap]:
     return out
 
 
-def channel_counts(bm: BoardMap, rad: np.ndarray) -> list[int]:
-    """Counts per channel for joint angles ``rad`` (platform order); unused channels get 0.
+class References:
+    """Reference frames of every board from one vector of joint angles, the counts computed at once.
 
-    A 2-channel board with only channel 0 in use takes a single value (the
-    frame repeats it for motor 1).
+    ``counts = round(sign · q · counts_per_rad)`` per joint (the table's
+    :meth:`~conductor_platforms.hubo_can_boards.JointChannel.to_counts`, vectorized);
+    unused channels get 0, and a 2-channel board with only channel 0 in use
+    takes a single value (the frame repeats it for motor 1).
+
+    Args:
+        maps: the motor boards with their joints.
     """
-    size = 2 if bm.board.kind == "2ch" else bm.board.channels
-    counts = [0] * size
-    for joint, index in bm.joints:
-        counts[joint.channel] = joint.to_counts(float(rad[index]))
-    if bm.board.kind == "2ch" and [j.channel for j, _ in bm.joints] == [0]:
-        return counts[:1]
-    return counts
 
+    def __init__(self, maps: list[BoardMap]):
+        n = 1 + max((index for bm in maps for _, index in bm.joints), default=-1)
+        self.maps = maps
+        self._per_rad = np.zeros(n)
+        for bm in maps:
+            for joint, index in bm.joints:
+                self._per_rad[index] = joint.sign * joint.counts_per_rad
+        self._layout = [(bm, 2 if bm.board.kind == "2ch" else bm.board.channels, [(j.channel, i) for j, i in bm.joints],
+                         bm.board.kind == "2ch" and [j.channel for j, _ in bm.joints] == [0]) for bm in maps]
 
-def reference_frames(bm: BoardMap, rad: np.ndarray) -> list[Frame]:
-    """Reference frame(s) for board ``bm`` at joint angles ``rad``; ``ValueError`` if a count does not fit."""
-    return codec.reference_frames(bm.board, channel_counts(bm, rad))
+    def frames(self, rad: np.ndarray) -> list[tuple[BoardMap, list[Frame]]]:
+        """Each board with its reference frame(s) for joint angles ``rad`` [rad] (platform order).
+
+        Raises:
+            ValueError: a count does not fit its frame (the message names the board).
+        """
+        counts = np.rint(np.asarray(rad, dtype=float) * self._per_rad).tolist()
+        out = []
+        for bm, size, channels, single in self._layout:
+            values = [0] * size
+            for channel, index in channels:
+                values[channel] = int(counts[index])
+            out.append((bm, codec.reference_frames(bm.board, values[:1] if single else values)))
+        return out
 
 
 def ft_values(reading: FtReading, spec: SensorBoard) -> np.ndarray:

@@ -142,6 +142,7 @@ class Boards:
         self.bus_off: set[int] = set()
         self._rng = random.Random(self.config.seed)
         self._pending: Counter[str] = Counter()  # references received per running board, not yet stepped
+        self._expected_boards: set[str] | None = None  # cache of _expected()
         self._scheduled: list[tuple[int, Fault]] = []  # (cycle, fault), by cycle
         self._notices: list[int] = []  # buses that went bus-off and must say so with an error frame
 
@@ -209,6 +210,7 @@ class Boards:
             replies = motor.command(cmd, now(), q, tau)
             if cmd.code in _RUN_CHANGES:  # a cycle counts references received while running
                 self._pending.pop(motor.board.name, None)
+                self._expected_boards = None
             return motor.board.name, replies
         sensor = self._sensor_by_bno[bus].get(cmd.target)
         if sensor is not None:
@@ -245,10 +247,14 @@ class Boards:
             self.inject(self._scheduled.pop(0)[1])
 
     def _expected(self) -> set[str]:
-        """Boards whose references make a cycle: the running ones, or every board while none runs."""
-        live = {name: b for name, b in self.motors.items() if b.board.bus not in self.bus_off}
-        running = {name for name, b in live.items() if b.running}
-        return running or set(live)
+        """Boards whose references make a cycle: the running ones, or every board while none runs.
+
+        Asked for every frame; recomputed only after a command that changes which boards run or a bus-off.
+        """
+        if self._expected_boards is None:
+            live = {name: b for name, b in self.motors.items() if b.board.bus not in self.bus_off}
+            self._expected_boards = {name for name, b in live.items() if b.running} or set(live)
+        return self._expected_boards
 
     def _cycle_complete(self) -> bool:
         expected = self._expected()
@@ -260,6 +266,7 @@ class Boards:
         """Inject ``fault`` from now on (see :mod:`.faults`); a bus-off queues its error frame."""
         if fault.kind == "bus_off":
             self.bus_off.add(fault.bus)
+            self._expected_boards = None
             self._notices.append(fault.bus)
             return
         board = self.motors.get(fault.board)
@@ -293,6 +300,7 @@ class Boards:
         self.garbled.clear()
         self.muted.clear()
         self.bus_off.clear()
+        self._expected_boards = None
         self._scheduled.clear()
         for board in self.motors.values():
             board.jumps = [0] * len(board.jumps)
