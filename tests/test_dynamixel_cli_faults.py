@@ -60,7 +60,7 @@ def on_chain(variant: str):
     ("rx28", "checksum:6:1", "corrupt_reply", "servo 6"),
     ("rx28", "error:6:angle_limit", "status", "reports ANGLE_LIMIT"),
     ("rx28", "alarm:6:input_voltage", "status", "reports INPUT_VOLTAGE"),
-    ("rx28", "encoder_jump:6:200", "encoder_jump", "in one tick: servo 6 -1.023 rad"),
+    ("rx28", "encoder_jump:6:200", "encoder_jump", "larger than 0.300 rad in 10.0 ms (30 rad/s): servo 6 -1.023 rad"),
     ("rx28", "bus_off", "no_reply", "servos 7, 8, 9, 10, 11, 12, 6, 5, 4, 3, 2, 1, 13, 18, 19, 20, 21, 22, 17, 16,"),
     ("xm430", "alarm:6:electrical_shock", "status", "hardware error ELECTRICAL_SHOCK"),
     ("xm430", "error:6:data_limit", "status", "reports DATA_LIMIT"),

@@ -22,8 +22,9 @@ is allowed ``latency_ms`` past its wire time, ``lockstep_latency_ms`` when
 the loop runs lockstep: there the emulator shares the CPU with the loop and
 nothing is late in simulated time, so a busy machine must not fail the run;
 a missing reply's error gives the allowance and the lateness the bus measured.
-A joint whose reading moves more than ``max_joint_step`` in one tick is an
-``encoder_jump`` (no servo moves that fast).
+A joint whose reading moved faster than ``max_joint_speed`` since the last
+reading (a control period in lockstep, the time measured otherwise) is an
+``encoder_jump``: no servo moves that fast.
 """
 
 from __future__ import annotations
@@ -70,8 +71,9 @@ class DynamixelOptions:
         set_status_return_level: a device found at status return level 0 (it
             answers PING only) is set to 2 at configure (RX-28 and the sensor
             nodes: EEPROM, kept; X-series: RAM, until power off); False refuses it.
-        max_joint_step: largest credible change of a joint's reading between two
-            ticks [rad] (RX-28: 6.3 rad/s no-load, 0.063 rad per 10 ms tick).
+        max_joint_speed: fastest credible change of a joint's reading [rad/s]
+            (RX-28 and XM430: about 6 rad/s with no load; five times that leaves
+            room for a simulated servo's stiffer tracking and a reading's timing).
         calibration: the robot's calibration YAML (zero trims), or empty.
     """
 
@@ -85,7 +87,7 @@ class DynamixelOptions:
     latency_ms: float = field(default=5.0, metadata={"min": 0.0, "max": 1000.0})
     lockstep_latency_ms: float = field(default=500.0, metadata={"min": 0.0, "max": 10000.0})
     set_status_return_level: bool = False
-    max_joint_step: float = field(default=0.5, metadata={"min": 0.001, "max": 10.0})
+    max_joint_speed: float = field(default=30.0, metadata={"min": 0.1, "max": 1000.0})
     calibration: str = ""
 
 
@@ -130,6 +132,7 @@ class DynamixelDriver(Driver[DynamixelOptions]):
         self._stats = BusStats()
         self._link: ByteLink | None = None
         self._last_raw: np.ndarray | None = None
+        self._last_read: float | None = None  # link clock of the last servo reading in read() [s]
         self._held: np.ndarray | None = None
         self._clipped = 0
 
@@ -202,12 +205,16 @@ class DynamixelDriver(Driver[DynamixelOptions]):
 
     def _read(self, state: State) -> None:
         """Fill ``joint.*.pos/vel/tau`` and the sensor nodes' ``ft.*`` / ``imu.*``."""
-        previous = self._last_raw
+        previous, since = self._last_raw, self._last_read
         position, velocity, effort = self._guard(self._read_servos)
+        self._last_read = self.bus.link.now()
         joints = self.joints
         pos = joints.positions(position)
-        if previous is not None:
-            self._check_steps(pos - joints.positions(previous))
+        if previous is not None and since is not None:
+            elapsed = self.context.period
+            if not self.context.lockstep:
+                elapsed = max(self._last_read - since, elapsed)
+            self._check_steps(pos - joints.positions(previous), elapsed)
         state.assign("joint.*.pos", pos)
         state.assign("joint.*.vel", joints.velocities(velocity))
         state.assign("joint.*.tau", joints.torques(effort))
@@ -268,15 +275,17 @@ class DynamixelDriver(Driver[DynamixelOptions]):
 
     # -- bus helpers ----------------------------------------------------------------------
 
-    def _check_steps(self, step: np.ndarray) -> None:
-        """``encoder_jump`` naming every joint whose reading moved more than ``max_joint_step`` since the last."""
-        jumped = np.flatnonzero(np.abs(step) > self.options.max_joint_step)
+    def _check_steps(self, step: np.ndarray, elapsed: float) -> None:
+        """``encoder_jump`` naming every joint whose reading moved ``step`` [rad] in ``elapsed`` [s], too fast."""
+        largest = self.options.max_joint_speed * elapsed
+        jumped = np.flatnonzero(np.abs(step) > largest)
         if jumped.size:
             ids = [self._ids[k] for k in jumped]
             moves = "; ".join(f"servo {self._ids[k]} {step[k]:+.3f} rad" for k in jumped)
-            raise DriverError.encoder_jump(servos(ids), f"larger than {self.options.max_joint_step} rad in one "
-                                           f"tick: {moves}", ids=ids, joints=self.joints.names_of(ids),
-                                           hint="the servo's potentiometer or encoder, and its cable")
+            raise DriverError.encoder_jump(
+                servos(ids), f"larger than {largest:.3f} rad in {elapsed * 1e3:.1f} ms "
+                f"({self.options.max_joint_speed:g} rad/s): {moves}", ids=ids, joints=self.joints.names_of(ids),
+                hint="the servo's potentiometer or encoder, and its cable")
 
     def _guard(self, fn, *args):
         """Run a bus operation; re-raise bus errors with the joints and the port added."""
