@@ -22,6 +22,7 @@ from ..protocol import codec_for
 from ..sensor_node import NODE_TABLES
 from ..status_error import P2_ALERT, P1Error, P2Error
 from ..timing import BITS_PER_BYTE
+from .adapter import UsbSerialAdapter
 from .backend import ServoJoints
 from .device import EmulatedDevice, EmulatedServo, Outcome
 from .faults import Fault, FaultInjector, ReplyFate, check_fault
@@ -45,6 +46,7 @@ class EmulatorConfig:
         model_wire_time: False to answer as fast as possible (lockstep runs).
         spin_us: the last part of every modeled wait that is busy-waited rather
             than slept (a sleep wakes tens of µs late) [µs].
+        adapter: the USB-serial adapter the pty server models between host and bus, or None.
     """
 
     protocol: int = 1
@@ -55,6 +57,7 @@ class EmulatorConfig:
     sensor_nodes: dict[int, str] = field(default_factory=dict)
     model_wire_time: bool = True
     spin_us: float = 50.0
+    adapter: UsbSerialAdapter | None = None
 
     def devices(self) -> list[EmulatedDevice]:
         """Fresh emulated devices for this configuration."""

@@ -15,7 +15,9 @@ one control period per goal SYNC_WRITE; ``wall``: the physics keeps wall time),
 so the two cannot disagree; an option given as well must match it. Without
 ``--config`` a lockstep tick is the platform's control period (``--rate``).
 ``--fault SPEC[@CYCLE]`` injects a fault from a cycle (one goal SYNC_WRITE, a
-control tick) on: the text form of :mod:`.faults`.
+control tick) on: the text form of :mod:`.faults`. ``--latency-timer-ms`` puts
+the model of an FTDI USB-serial adapter between the pty and the chain
+(:mod:`.adapter`): the rates a real robot's adapter allows.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import threading
 
 from conductor.errors import ConductorError
 
+from .adapter import ftdi
 from .chain import EmulatorConfig
 from .faults import check_fault, parse_scheduled
 from .server import DynamixelEmulator
@@ -75,6 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--physics-rate", type=float, default=1000.0)
     ap.add_argument("--fault", action="append", default=[], metavar="SPEC[@CYCLE]",
                     help="inject a fault (e.g. silent:6@500, checksum:3:0.01, alarm:9:overload, bus_off@200)")
+    ap.add_argument("--latency-timer-ms", type=float, default=None,
+                    help="model an FTDI USB-serial adapter with this latency timer (16 default, 1 tuned)")
+    ap.add_argument("--high-speed", action="store_true", help="the modeled adapter is high speed (FT232H)")
     return ap
 
 
@@ -121,11 +127,12 @@ def build_emulator(args: argparse.Namespace) -> DynamixelEmulator:
     else:
         chosen = None
     faults = [parse_scheduled(spec) for spec in args.fault]
+    adapter = ftdi(args.latency_timer_ms, args.high_speed) if args.latency_timer_ms else None
     if chosen is None:
         config = EmulatorConfig(
             protocol=args.protocol or 1, ids=args.ids or tuple(range(1, 23)), model=args.model,
             baud=args.baud or 1_000_000, return_delay_us=args.return_delay_us or 0.0, sensor_nodes=args.sensor_nodes,
-            model_wire_time=not args.no_wire_time, spin_us=args.spin_us,
+            model_wire_time=not args.no_wire_time, spin_us=args.spin_us, adapter=adapter,
         )
         emu = DynamixelEmulator(config)
     else:
@@ -136,6 +143,7 @@ def build_emulator(args: argparse.Namespace) -> DynamixelEmulator:
             calibration=chosen["calibration"], lockstep=chosen["clock"] == "lockstep", rate=chosen["rate"],
             physics_rate=args.physics_rate, baud=chosen["baud"], return_delay_us=chosen["return_delay_us"],
             model_wire_time=not args.no_wire_time, protocol=chosen["protocol"], world=chosen["world"],
+            adapter=adapter,
         )
     for cycle, fault in faults:
         check_fault(fault, emu.chain.by_id, emu.chain.protocol)
@@ -148,6 +156,9 @@ def describe(emu: DynamixelEmulator, args: argparse.Namespace) -> str:
     cfg = emu.config
     line = (f"dynamixel emulator: protocol {cfg.protocol}.0, servos {list(cfg.ids)}, sensor nodes "
             f"{cfg.sensor_nodes or 'none'}, {cfg.baud:.0f} bps, return delay {cfg.return_delay_us:g} us")
+    if cfg.adapter is not None:
+        line += (f", behind a USB-serial adapter (latency timer {cfg.adapter.latency_timer * 1e3:g} ms, "
+                 f"{cfg.adapter.frame * 1e6:g} us frames)")
     backend = emu.backend
     if args.physics is not None and backend.clock == "lockstep":
         line += (f"; lockstep: one goal SYNC_WRITE advances the physics {backend.period * 1e3:g} ms "

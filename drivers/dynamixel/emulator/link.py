@@ -9,7 +9,10 @@ A read that finds nothing advances the :class:`~conductor_drivers.emulation.cloc
 to the next arrival or the deadline, so transactions, retries, drains and
 timeouts run deterministically, instantly and without a pty, thread or sleep.
 A backend that stalls (advances the clock while it computes) delays the
-replies of that instruction, as a stalled emulator thread would.
+replies of that instruction, as a stalled emulator thread would. With a
+:class:`~.adapter.UsbSerialAdapter` between them, the host's writes reach the
+line and the replies reach the host when the adapter would pass them on
+(USB frames, latency timer): the rates a real robot's adapter allows.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from collections import deque
 
 from conductor_drivers.emulation.clock import FakeClock, OnFakeClock
 
+from .adapter import UsbSerialAdapter
 from .chain import ServoChain
 
 
@@ -27,14 +31,16 @@ class ChainLink(OnFakeClock):
     Args:
         chain: the emulated devices.
         clock: shared fake time (the chain's backend may use it too).
+        adapter: the USB-serial adapter between host and bus, or None (bytes pass at once).
 
     Attributes:
         packets: instruction packets handed to the chain.
     """
 
-    def __init__(self, chain: ServoChain, clock: FakeClock | None = None):
+    def __init__(self, chain: ServoChain, clock: FakeClock | None = None, adapter: UsbSerialAdapter | None = None):
         self.chain = chain
         self.clock = clock or FakeClock()
+        self.adapter = adapter
         self.packets = 0
         self._parser = chain.codec.parser(status=False)
         self._inbox: deque[tuple[float, bytes]] = deque()  # (time the last byte arrives [s], bytes)
@@ -42,13 +48,14 @@ class ChainLink(OnFakeClock):
 
     def write(self, data: bytes) -> None:
         """Hand the instructions in ``data`` to the chain; schedule their replies."""
-        start = max(self.clock.now(), self._line_free)
+        now = self.clock.now()
+        start = max(self.adapter.to_line(now) if self.adapter else now, self._line_free)
         for packet in self._parser.feed(data):
             end = start + self.chain.instruction_time(packet)
             replies = list(self.chain.handle(packet, end))
             ready = max(end, self.clock.now())  # a backend that stalled delays the replies
             arrivals = list(self.chain.reply_schedule(replies, ready))
-            self._inbox.extend(arrivals)
+            self._inbox.extend(self.adapter.to_host(arrivals, self.chain.byte_time) if self.adapter else arrivals)
             self._line_free = start = arrivals[-1][0] if arrivals else end
             self.packets += 1
 

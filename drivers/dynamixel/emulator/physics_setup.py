@@ -14,6 +14,7 @@ from conductor_platforms.dynamixel_tables import hardware_of
 
 from ..calibration import load_calibration
 from ..joint_map import JointMap
+from .adapter import UsbSerialAdapter
 from .backend import ServoJoints, ServoMap
 from .chain import EmulatorConfig
 from .server import DynamixelEmulator
@@ -31,6 +32,7 @@ def robot_chain(
     physics: str, platform_name: str, variant: str | None = None, calibration: str | None = None,
     lockstep: bool = True, rate: float | None = None, physics_rate: float = 1000.0, baud: float = 1_000_000,
     return_delay_us: float = 0.0, model_wire_time: bool = True, protocol: int | None = None, world=None,
+    adapter: UsbSerialAdapter | None = None,
 ) -> tuple[EmulatorConfig, ServoJoints]:
     """What to emulate and the physics behind it, for a simulated ``platform_name``.
 
@@ -50,6 +52,7 @@ def robot_chain(
         model_wire_time: False to answer at once.
         protocol: override of the table's protocol version.
         world: terrain (``conductor.world.World``), None for flat ground.
+        adapter: the USB-serial adapter the pty server models, or None.
     """
     platform = load_platform(platform_name)
     table = hardware_of(platform).table(variant)
@@ -63,6 +66,6 @@ def robot_chain(
     config = EmulatorConfig(
         protocol=protocol or table.protocol, ids=tuple(int(i) for i in joints.ids), model=joints.model.model,
         baud=baud, return_delay_us=return_delay_us, sensor_nodes={n.id: n.kind for n in table.sensor_nodes},
-        model_wire_time=model_wire_time,
+        model_wire_time=model_wire_time, adapter=adapter,
     )
     return config, backend

@@ -8,7 +8,9 @@ so the thread models the wire: an instruction occupies the line for its
 length at the configured baud, each reply starts after its device's return
 delay and takes its own wire time, and every reply is written when its last
 byte would have arrived. The slave fd stays open for the emulator's life, so
-clients may close and reopen the port.
+clients may close and reopen the port. With a USB-serial adapter in the
+config (:mod:`.adapter`), instructions reach the line at the adapter's next USB
+frame and replies are written when the adapter would hand them to the host.
 """
 
 from __future__ import annotations
@@ -112,8 +114,10 @@ class DynamixelEmulator:
             now = time.perf_counter()
             if not parser.pending:
                 first_byte = now
+            adapter = self.config.adapter
             for packet in parser.feed(data):
-                end = max(first_byte, bus_free) + self.chain.instruction_time(packet)
+                on_line = adapter.to_line(first_byte) if adapter else first_byte
+                end = max(on_line, bus_free) + self.chain.instruction_time(packet)
                 try:
                     bus_free = self._answer(packet, end)
                 except Exception as exc:  # keep serving; tests check `failures`
@@ -127,13 +131,24 @@ class DynamixelEmulator:
 
     def _answer(self, packet, instruction_end: float) -> float:
         """Execute ``packet`` and send its replies on modeled time; returns when the bus is free."""
-        t = instruction_end
         spin = self.config.spin_us * 1e-6
-        for t, frame in self.chain.reply_schedule(self.chain.handle(packet, time.perf_counter()), instruction_end):
-            if self.config.model_wire_time:
-                wait_until(t, spin)
-            self._send(frame)
-        return t
+        on_line = self.chain.reply_schedule(self.chain.handle(packet, time.perf_counter()), instruction_end)
+        adapter = self.config.adapter
+        if adapter is None:  # each reply written when its last byte is on the line, made as it goes
+            bus_free = instruction_end
+            for bus_free, frame in on_line:
+                self._write_at(bus_free, frame, spin)
+            return bus_free
+        on_line = list(on_line)
+        for at, chunk in adapter.to_host(on_line, self.chain.byte_time):
+            self._write_at(at, chunk, spin)
+        return on_line[-1][0] if on_line else instruction_end
+
+    def _write_at(self, at: float, data: bytes, spin: float) -> None:
+        """Write ``data`` to the client at ``at`` (``perf_counter``), or at once without modeled wire time."""
+        if self.config.model_wire_time:
+            wait_until(at, spin)
+        self._send(data)
 
     def _send(self, frame: bytes) -> None:
         """Write a reply; if nobody has read the earlier ones (a full pty buffer), drop those first."""
