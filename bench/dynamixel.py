@@ -21,25 +21,33 @@ status frame. It separates the client's share of the gap from the Python
 emulator's; the C program's own client (``C floor``) is what the pty and the
 scheduler leave when neither side runs Python.
 
-The clients take turns in slices of a few cycles, so a load change on a
-shared machine hits all of them alike. Printed per protocol and client: the
-achieved rate (cycles / wall time) and its share of the ceiling, the share
-at the median cycle time (the rate without the scheduling outliers), the
-client's CPU time per cycle (``time.process_time``), transactions that timed
-out (Conductor retried them, the SDK gave up after its fixed 34 ms), and the
-CPU ratio SDK / Conductor; the load average before and after. A cycle shorter
-than its wire time can only be a reply to an earlier request; such cycles are
+Every client, the C floor included, takes its turn in slices of a few cycles,
+so a load change on a shared machine hits all of them alike, and each runs the
+same number of cycles. Printed per protocol and client: the achieved rate
+(cycles / their total time) and its share of the ceiling, the share at the
+median cycle time (the rate without the scheduling outliers), the client's CPU
+time per cycle (``time.process_time``; not for the C floor, another process),
+transactions that timed out (Conductor retried them, the SDK gave up after its
+fixed 34 ms), and the ratios Conductor / C floor (on the C chain: the same chain,
+so only the client differs; and on Conductor's own emulator), Conductor / SDK
+and the CPU ratio SDK / Conductor, with the load average. A cycle shorter than
+its wire time can only be a reply to an earlier request; such cycles are
 counted and reported, since they void the figures.
+
+Last, what a real Mini-Hubo can expect through a USB-serial adapter
+(``drivers/dynamixel/emulator/adapter.py``): the driver's own tick (every servo
+read, the sensor nodes' BULK_READ, the goals' SYNC_WRITE) on the in-memory
+chain behind the FTDI model, on the fake clock (no host CPU time: an upper bound).
 
     python bench/dynamixel.py [--seconds 3] [--protocol 1 2]
 
-(The C floor runs on its own after the turns of the others; ``cc`` is
-Debian's gcc here, and the rows are left out without one.)
+(``cc`` is Debian's gcc here; the C rows are left out without one.)
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import select
 import shutil
@@ -96,12 +104,24 @@ def start_c_chain(binary: str) -> tuple[subprocess.Popen, str]:
     return proc, proc.stdout.readline().strip()
 
 
-def c_floor(binary: str, seconds: float) -> tuple[float, float]:
-    """Median and mean cycle time [s] of the C program's own client and chain."""
-    cycles = max(int(seconds * ceiling(1)), 100)  # `seconds` or more
-    out = subprocess.run([binary, str(cycles), *c_sizes(), "block"], capture_output=True, text=True, check=True)
-    median, mean = (float(x) * 1e-6 for x in out.stdout.split())
-    return median, mean
+class CFloor:
+    """The C program's own client and chain (``turns`` mode): runs cycles when asked, reports their times."""
+
+    failed = staticmethod(lambda: 0)
+
+    def __init__(self, binary: str):
+        self.proc = subprocess.Popen([binary, "0", *c_sizes(), "turns"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True)
+
+    def run(self, cycles: int) -> tuple[list[float], float | None]:
+        """``cycles`` cycle times [s]; no CPU figure (another process)."""
+        self.proc.stdin.write(f"{cycles}\n")
+        self.proc.stdin.flush()
+        return [float(x) * 1e-6 for x in self.proc.stdout.readline().split()], None
+
+    def close(self) -> None:
+        self.proc.stdin.close()
+        self.proc.wait(timeout=10)
 
 
 def frames(protocol: int) -> tuple[bytes, bytes, int]:
@@ -203,43 +223,106 @@ def floor_client(port_path: str, protocol: int):
 CLIENTS = {"conductor": conductor_client, "dynamixel-sdk": sdk_client, "pty floor": floor_client}
 
 
-def measure(cycles: dict, seconds: float) -> dict[str, tuple[np.ndarray, float]]:
-    """Per client: the cycle times [s] and CPU seconds per cycle, clients taking turns until each ran ``seconds``."""
-    times = {name: [] for name in cycles}
-    cpu = dict.fromkeys(cycles, 0.0)
-    for cycle in cycles.values():
-        for _ in range(SLICE):
-            cycle()
+class PythonClient:
+    """A client cycle of this process, timed per cycle."""
+
+    def __init__(self, cycle):
+        self.cycle = cycle
+        self.failed = cycle.failed
+
+    def run(self, cycles: int) -> tuple[list[float], float]:
+        """``cycles`` cycle times [s] and the CPU seconds they took."""
+        times, cpu0 = [], time.process_time()
+        for _ in range(cycles):
+            t0 = time.perf_counter()
+            self.cycle()
+            times.append(time.perf_counter() - t0)
+        return times, time.process_time() - cpu0
+
+
+def measure(clients: dict, seconds: float) -> dict[str, tuple[np.ndarray, float | None]]:
+    """Per client: the cycle times [s] and CPU seconds per cycle, taking turns until the slowest ran ``seconds``.
+
+    Every client runs the same number of cycles.
+    """
+    times = {name: [] for name in clients}
+    cpu: dict[str, float | None] = dict.fromkeys(clients, 0.0)
+    for client in clients.values():
+        client.run(SLICE)
     while min(sum(t) for t in times.values()) < seconds:
-        for name, cycle in cycles.items():
-            cpu0 = time.process_time()
-            for _ in range(SLICE):
-                t0 = time.perf_counter()
-                cycle()
-                times[name].append(time.perf_counter() - t0)
-            cpu[name] += time.process_time() - cpu0
-    return {name: (np.array(t), cpu[name] / len(t)) for name, t in times.items()}
+        for name, client in clients.items():
+            slice_times, slice_cpu = client.run(SLICE)
+            times[name] += slice_times
+            cpu[name] = None if slice_cpu is None else cpu[name] + slice_cpu
+    return {name: (np.array(t), None if cpu[name] is None else cpu[name] / len(t)) for name, t in times.items()}
 
 
 def run_protocol(protocol: int, seconds: float, chain: str | None) -> dict[tuple[str, str], tuple]:
     """Per (emulator, client): cycle times, CPU per cycle and failures, all clients taking turns."""
     runs = [("python", name) for name in CLIENTS]
     if protocol == 1 and chain is not None:
-        runs += [("C chain", "conductor"), ("C chain", "pty floor")]
-    emulators, cycles, closers = [], {}, []
+        runs += [("C chain", "conductor"), ("C chain", "pty floor"), ("C chain", "C floor")]
+    emulators, clients, closers = [], {}, []
     try:
         for kind, name in runs:
+            if name == "C floor":
+                clients[kind, name] = CFloor(chain)
+                closers.append(clients[kind, name].close)
+                continue
             emulators.append(start_emulator(protocol) if kind == "python" else start_c_chain(chain))
-            cycles[kind, name], close = CLIENTS[name](emulators[-1][1], protocol)
+            cycle, close = CLIENTS[name](emulators[-1][1], protocol)
+            clients[kind, name] = PythonClient(cycle)
             closers.append(close)
-        results = measure(cycles, seconds)
+        results = measure(clients, seconds)
     finally:
         for close in closers:
             close()
         for proc, _ in emulators:
             proc.terminate()
             proc.wait(timeout=10)
-    return {key: (times, cpu, cycles[key].failed()) for key, (times, cpu) in results.items()}
+    return {key: (times, cpu, clients[key].failed()) for key, (times, cpu) in results.items()}
+
+
+def adapter_rates() -> None:
+    """The driver's own tick through the USB-serial adapter model, on the fake clock (no host CPU time)."""
+    from conductor.driver import DriverContext
+    from conductor.runtime import load_platform
+    from conductor.state import Schema, State
+    from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
+    from conductor_drivers.dynamixel.emulator.adapter import ftdi
+    from conductor_drivers.dynamixel.emulator.chain import EmulatorConfig, ServoChain
+    from conductor_drivers.dynamixel.emulator.link import ChainLink
+    from conductor_platforms.dynamixel_tables import hardware_of
+
+    platform = load_platform("mini_hubo")
+    settings = [("no adapter (the wire alone)", None), ("FT232R, latency timer 16 ms (FTDI default)", ftdi(16)),
+                ("FT232R, 1 ms", ftdi(1)), ("FT232R, 1 ms, write in the reply's frame", ftdi(1, same_frame=True)),
+                ("FT232H (high speed), 16 ms", ftdi(16, True)), ("FT232H, 1 ms", ftdi(1, True))]
+    print("\nMini-Hubo's tick through a USB-serial adapter (model, fake clock, driver's transactions):")
+    print(f"  {'adapter':45} {'RX-28, 1.0':>16} {'XM430, 2.0':>16}")
+    for label, adapter in settings:
+        cells = []
+        for variant in ("rx28", "xm430"):
+            table = hardware_of(platform).table(variant)
+            config = EmulatorConfig(protocol=table.protocol, ids=tuple(s.id for s in table.servos),
+                                    model=table.servos[0].model, sensor_nodes={100: "ft", 101: "ft", 102: "imu"})
+            link = ChainLink(ServoChain.from_config(config), adapter=adapter and dataclasses.replace(adapter))
+            driver = DynamixelDriver(platform, DynamixelOptions(port="memory", variant=variant, latency_ms=20),
+                                     DriverContext(0.01, False))
+            driver._open_link = lambda link=link: link
+            state = State(Schema.for_platform(platform))
+            driver.configure()
+            driver.activate()
+            driver.read(state)
+            state.assign("joint.*.cmd", np.clip(state.view("joint.*.pos"), driver.lower, driver.upper))
+            start, ticks = link.clock.now(), 50
+            for _ in range(ticks):
+                driver.read(state)
+                driver.write(state)
+            elapsed = (link.clock.now() - start) / ticks
+            driver.close()
+            cells.append(f"{1 / elapsed:6.1f} Hz {elapsed * 1e3:5.1f} ms")
+        print(f"  {label:45} {cells[0]:>16} {cells[1]:>16}")
 
 
 def main(argv: list[str]) -> int:
@@ -260,20 +343,27 @@ def main(argv: list[str]) -> int:
         for protocol in args.protocol:
             results = run_protocol(protocol, args.seconds, chain)
             top = ceiling(protocol)
+            rates = {}
             for (kind, name), (times, cpu, failed) in results.items():
-                rate = len(times) / times.sum()
-                median = 1.0 / np.median(times)
+                rate, median = len(times) / times.sum(), 1.0 / np.median(times)
+                rates[kind, name] = rate, median
+                cpu_text = "–" if cpu is None else f"{cpu * 1e3:.3f}"
                 print(f"{protocol:>8} {kind:>8} {name:>13} {rate:8.1f} {top:8.1f} {rate / top:10.1%}"
-                      f" {median / top:9.1%} {cpu * 1e3:12.3f} {failed:6d}")
+                      f" {median / top:9.1%} {cpu_text:>12} {failed:6d}")
                 impossible = int(np.count_nonzero(times < 1.0 / top))
                 if impossible:  # replies answering an earlier request: the figures above are void
                     print(f"{'':>8} {name}: {impossible} cycles shorter than their wire time (stale replies)")
-            if protocol == 1 and chain is not None:
-                median, mean = c_floor(chain, args.seconds)
-                print(f"{protocol:>8} {'C chain':>8} {'C floor':>13} {1.0 / mean:8.1f} {top:8.1f}"
-                      f" {1.0 / mean / top:10.1%} {1.0 / median / top:9.1%}")
-            ratio = results["python", "dynamixel-sdk"][1] / results["python", "conductor"][1]
-            print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {ratio:.1f}x")
+            ratios = [("conductor / dynamixel-sdk", ("python", "conductor"), ("python", "dynamixel-sdk"))]
+            if ("C chain", "C floor") in rates:
+                floor = ("C chain", "C floor")
+                ratios += [("conductor / C floor, both on the C chain", ("C chain", "conductor"), floor),
+                           ("conductor on its emulator / C floor", ("python", "conductor"), floor)]
+            for label, a, b in ratios:
+                print(f"{'':>8} {label}: {rates[a][0] / rates[b][0]:.2f} (rate), {rates[a][1] / rates[b][1]:.2f} "
+                      f"(at median), load {os.getloadavg()[0]:.2f}")
+            cpu_ratio = results["python", "dynamixel-sdk"][1] / results["python", "conductor"][1]
+            print(f"{'':>8} CPU per cycle, dynamixel-sdk / conductor: {cpu_ratio:.1f}x")
+    adapter_rates()
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 

@@ -9,12 +9,16 @@
  * a valid status frame (no error, zero data) of the size asked for; anything
  * else (SYNC_WRITE, broadcasts) gets no reply. Checksums are not checked.
  *
- *   pty_floor CYCLES SERVOS GOAL_BYTES READ_BYTES block|poll|serve
+ *   pty_floor CYCLES SERVOS GOAL_BYTES READ_BYTES block|poll|serve|turns
  *
  * "block" and "poll" fork a C client that runs CYCLES cycles of one SYNC_WRITE
  * of GOAL_BYTES to SERVOS servos, then one READ of READ_BYTES per servo,
  * waiting in read() ("block") or spinning on non-blocking reads on both sides
  * ("poll"); they print the median and mean cycle time in microseconds.
+ * "turns" forks the same chain and blocking client, then for every line N it
+ * reads on stdin runs N cycles and prints their N cycle times in microseconds
+ * on one line, until stdin closes: a benchmark gives it its turn among other
+ * clients, so a load change hits them alike (CYCLES is ignored).
  * "serve" runs the chain alone, blocking, and prints its pty path for a
  * client in another process.
  */
@@ -112,12 +116,12 @@ static int cmp(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
-static void client(int fd, int cycles, int servos, int goal_bytes, int read_bytes) {
+/* Run CYCLES cycles into times[] [s]: one SYNC_WRITE, then one READ per servo, each reply awaited. */
+static void cycles_of(int fd, int cycles, int servos, int goal_bytes, int read_bytes, double *times) {
     unsigned char write_frame[300], reads[254][8], reply[300];
     int write_bytes = 8 + servos * (1 + goal_bytes), reply_bytes = 6 + read_bytes;
     frame(write_frame, write_bytes, BROADCAST, SYNC_WRITE, 30, goal_bytes);
     for (int i = 0; i < servos; i++) frame(reads[i], 8, i + 1, READ, 36, read_bytes);
-    double *times = malloc(sizeof(double) * cycles), total = 0.0;
     for (int c = 0; c < cycles; c++) {
         double t0 = now();
         write_all(fd, write_frame, write_bytes);
@@ -126,19 +130,40 @@ static void client(int fd, int cycles, int servos, int goal_bytes, int read_byte
             read_exact(fd, reply, reply_bytes);
         }
         times[c] = now() - t0;
-        total += times[c];
     }
+}
+
+static void client(int fd, int cycles, int servos, int goal_bytes, int read_bytes) {
+    double *times = malloc(sizeof(double) * cycles), total = 0.0;
+    cycles_of(fd, cycles, servos, goal_bytes, read_bytes, times);
+    for (int c = 0; c < cycles; c++) total += times[c];
     qsort(times, cycles, sizeof(double), cmp);
     printf("%.3f %.3f\n", times[cycles / 2] * 1e6, total / cycles * 1e6);
 }
 
+static void turns(int fd, int servos, int goal_bytes, int read_bytes) {
+    char line[64];
+    while (fgets(line, sizeof line, stdin) != NULL) {
+        int n = atoi(line);
+        if (n < 1) continue;
+        double *times = malloc(sizeof(double) * n);
+        cycles_of(fd, n, servos, goal_bytes, read_bytes, times);
+        for (int c = 0; c < n; c++) printf(c ? " %.3f" : "%.3f", times[c] * 1e6);
+        printf("\n");
+        fflush(stdout);
+        free(times);
+    }
+}
+
 int main(int argc, char **argv) {
     if (argc != 6) {
-        fprintf(stderr, "usage: pty_floor CYCLES SERVOS GOAL_BYTES READ_BYTES block|poll|serve\n");
+        fprintf(stderr, "usage: pty_floor CYCLES SERVOS GOAL_BYTES READ_BYTES block|poll|serve|turns\n");
         return 2;
     }
     int cycles = atoi(argv[1]), servos = atoi(argv[2]), goal_bytes = atoi(argv[3]), read_bytes = atoi(argv[4]);
     int poll = strcmp(argv[5], "poll") == 0, serve = strcmp(argv[5], "serve") == 0;
+    int taking_turns = strcmp(argv[5], "turns") == 0;
+    if (taking_turns) cycles = 1;
     if (cycles < 1 || servos < 1 || servos > 253 || goal_bytes < 1 || read_bytes < 1 ||
         8 + servos * (1 + goal_bytes) > 257 || read_bytes > 250) {
         fprintf(stderr, "pty_floor: sizes out of range (one frame carries at most 253 parameter bytes)\n");
@@ -168,7 +193,10 @@ int main(int argc, char **argv) {
     }
     close(master);
     if (poll) fcntl(slave, F_SETFL, O_NONBLOCK);
-    client(slave, cycles, servos, goal_bytes, read_bytes);
+    if (taking_turns)
+        turns(slave, servos, goal_bytes, read_bytes);
+    else
+        client(slave, cycles, servos, goal_bytes, read_bytes);
     kill(child, SIGKILL);
     return 0;
 }
