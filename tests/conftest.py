@@ -21,6 +21,19 @@ PLUGIN_SRC = Path(__file__).parent / "plugin_example"
 pytest_plugins = ["dynamixel_fixtures", "hubo_can_fixtures"]
 
 
+@pytest.fixture(autouse=True, scope="session")
+def private_run_registry(tmp_path_factory):
+    """Runs started by the tests register in a registry of their own, so that a plain
+    ``conductor estop`` (every run of this user) in a test never reaches a run outside the suite."""
+    saved = os.environ.get("XDG_RUNTIME_DIR")
+    os.environ["XDG_RUNTIME_DIR"] = str(tmp_path_factory.mktemp("xdg_runtime"))
+    yield
+    if saved is None:
+        os.environ.pop("XDG_RUNTIME_DIR", None)
+    else:
+        os.environ["XDG_RUNTIME_DIR"] = saved
+
+
 @pytest.fixture(scope="session")
 def toy_plugin(tmp_path_factory) -> Path:
     """Install ``tests/plugin_example`` with pip into a private directory on ``sys.path``.

@@ -14,6 +14,7 @@ import numpy as np
 
 from conductor.algorithm import Algorithm
 from conductor.driver import Driver
+from conductor.errors import DriverError
 from conductor.platform import Foot, Joint, LegGeometry, Platform, Sensor
 
 PLATFORM = Platform(
@@ -36,9 +37,14 @@ class KinematicOptions:
 
     Attributes:
         lag: first-order tracking factor per tick (1 = perfect).
+        journal: file that each lifecycle call is appended to, one name a line ("" for none),
+            so a test can see what a run in another process told the driver.
+        fail_at: read() raises a DriverError once run time reaches this [s]; negative never.
     """
 
     lag: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+    journal: str = ""
+    fail_at: float = -1.0
 
 
 class KinematicDriver(Driver[KinematicOptions]):
@@ -47,15 +53,25 @@ class KinematicDriver(Driver[KinematicOptions]):
     name = "toy_kinematic"
     Options = KinematicOptions
 
+    def _log(self, call: str) -> None:
+        if self.options.journal:
+            with open(self.options.journal, "a") as f:
+                f.write(call + "\n")
+
     def _configure(self) -> None:
+        self._log("configure")
         self.q = np.array(self.platform.home_pose())
         self.v = np.zeros_like(self.q)
         self.enabled = False
 
     def _activate(self) -> None:
+        self._log("activate")
         self.enabled = True
 
     def _read(self, state) -> None:
+        if 0.0 <= self.options.fail_at <= state["time"]:
+            raise DriverError("toy_kinematic: joint J2 encoder stopped answering", kind="no_reply",
+                              device="toy encoder 2", ids=(2,), joints=("J2",), hint="check the toy's cable")
         state.assign("joint.*.pos", self.q)
         state.assign("joint.*.vel", self.v)
         state.assign("joint.*.tau", np.zeros_like(self.q))
@@ -68,13 +84,16 @@ class KinematicDriver(Driver[KinematicOptions]):
             self.q = new
 
     def _hold(self) -> None:
+        self._log("safe_state")
         self.v = np.zeros_like(self.q)
 
     def _limp(self) -> None:
+        self._log("safe_state")
         self.enabled = False
         self.v = np.zeros_like(self.q)
 
     def _close(self) -> None:
+        self._log("close")
         self.enabled = False
 
 
