@@ -92,7 +92,7 @@ class DynamixelBus(Transactions):
         with self._lock:
             start = self._transmit(plans[0].frame)
             for k, plan in enumerate(plans):
-                replies, corrupt[k] = self._collect(plan, start)
+                replies, corrupt[k] = self._collect(plan, start, self._extra(0))
                 if k + 1 < len(plans):
                     start = self._transmit(plans[k + 1].frame)
                 got[k] = replies.get(ids[k])

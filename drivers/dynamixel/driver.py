@@ -20,8 +20,10 @@ Configure reads each device's status return level and sets its return delay
 ``set_status_return_level`` allows the driver to raise it. Each transaction
 is allowed ``latency_ms`` past its wire time, ``lockstep_latency_ms`` when
 the loop runs lockstep: there the emulator shares the CPU with the loop and
-nothing is late in simulated time, so a busy machine must not fail the run;
-a missing reply's error gives the allowance and the lateness the bus measured.
+nothing is late in simulated time, so a busy machine must not fail the run.
+On the wall clock the allowance follows the machine up to ``max_latency_ms``:
+twice the measured 99th-percentile lateness, doubled on each retry. A missing
+reply's error gives the allowances and the lateness the bus measured.
 A joint whose reading moved faster than ``max_joint_speed`` since the last
 reading (a control period in lockstep, the time measured otherwise) is an
 ``encoder_jump``: no servo moves that fast.
@@ -64,10 +66,14 @@ class DynamixelOptions:
             configure (written only where it differs, then read back) [µs].
         retries: extra attempts after a missing or corrupt reply.
         timeout_scale: factor on the expected wire time of a reply.
-        latency_ms: fixed allowance per transaction for the adapter and OS [ms].
+        latency_ms: allowance per transaction for the adapter and OS [ms] (the least, see ``max_latency_ms``).
         lockstep_latency_ms: the same when the loop runs lockstep [ms]: generous,
             because the emulator and the loop share the CPU and nothing is late
             in simulated time (the CAN driver's ``lockstep_reply_timeout``).
+        max_latency_ms: on the wall clock, the most a transaction's allowance grows to
+            [ms]: from ``latency_ms`` to twice the measured 99th-percentile lateness,
+            doubled on each retry (a busy host or adapter is waited for, a missing
+            servo costs the sum); ``latency_ms`` or less keeps ``latency_ms`` fixed.
         set_status_return_level: a device found at status return level 0 (it
             answers PING only) is set to 2 at configure (RX-28 and the sensor
             nodes: EEPROM, kept; X-series: RAM, until power off); False refuses it.
@@ -86,6 +92,7 @@ class DynamixelOptions:
     timeout_scale: float = field(default=1.5, metadata={"min": 1.0, "max": 100.0})
     latency_ms: float = field(default=5.0, metadata={"min": 0.0, "max": 1000.0})
     lockstep_latency_ms: float = field(default=500.0, metadata={"min": 0.0, "max": 10000.0})
+    max_latency_ms: float = field(default=100.0, metadata={"min": 0.0, "max": 10000.0})
     set_status_return_level: bool = False
     max_joint_speed: float = field(default=30.0, metadata={"min": 0.1, "max": 1000.0})
     calibration: str = ""
@@ -164,7 +171,8 @@ class DynamixelDriver(Driver[DynamixelOptions]):
                     else None)
         self.bus = DynamixelBus(self._link, self.protocol,
                                 BusTiming(opts.baud, setup.MAX_RETURN_DELAY, allowance, opts.timeout_scale),
-                                retries=opts.retries, hardware_error_address=hardware)
+                                retries=opts.retries, hardware_error_address=hardware,
+                                max_latency=0.0 if self.context.lockstep else opts.max_latency_ms * 1e-3)
         self._stats = self.bus.stats
         tables = {i: model for i in self._ids} | {n.id: NODE_TABLES[n.kind] for n, _ in self._nodes}
         found = self.bus.scan(list(tables), retries=opts.retries, models=False)

@@ -13,6 +13,11 @@ reply sizes, timeout) and cached.
 How late each complete transaction was past its wire time is kept
 (:class:`Lateness`): a missing reply's error says what allowance it had and
 what the bus measured so far, so a fault and a busy machine read differently.
+With ``max_latency`` set, the allowance follows the machine: the first attempt
+is allowed twice the recent 99th-percentile lateness (at least the timing's
+latency), each retry twice the attempt before, never more than ``max_latency``.
+A machine that got busy survives with retries that wait longer; a servo that is
+gone costs the sum of the attempts' allowances.
 A reply whose error byte says the servo saw a garbled instruction (CHECKSUM,
 INSTRUCTION, CRC) is retried; if every attempt ends so, it is reported as that
 status, not as a corrupt reply. A protocol 2.0 alert makes the bus read the
@@ -76,20 +81,24 @@ class Lateness:
 
     worst: float = 0.0
     recent: deque = field(default_factory=lambda: deque(maxlen=LATENESS_WINDOW))
+    _p99: float | None = field(default=None, repr=False)
+    _added: int = field(default=0, repr=False)  # additions since _p99 was computed
 
     def add(self, late: float) -> None:
         """Record one transaction's lateness [s] (a reply cannot be early: rounding below 0 counts as 0)."""
         late = max(late, 0.0)
         self.recent.append(late)
+        self._added += 1
         if late > self.worst:
             self.worst = late
 
     def p99(self) -> float:
-        """99th percentile of :attr:`recent` [s] (0 before any)."""
-        if not self.recent:
-            return 0.0
-        ordered = sorted(self.recent)
-        return ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]
+        """99th percentile of :attr:`recent` [s] (0 before any); recomputed every :data:`P99_EVERY` additions."""
+        if self._p99 is None or self._added >= P99_EVERY:
+            ordered = sorted(self.recent)
+            self._p99 = ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))] if ordered else 0.0
+            self._added = 0
+        return self._p99
 
     def describe(self) -> str:
         """``"replies so far came up to 2.10 ms late, 99 % within 0.80 ms (1024 transactions)"``."""
@@ -101,6 +110,8 @@ class Lateness:
 
 #: Transactions whose lateness :class:`Lateness` keeps for its percentile.
 LATENESS_WINDOW = 1024
+#: Additions after which :meth:`Lateness.p99` sorts its window again.
+P99_EVERY = 32
 
 
 @dataclass
@@ -128,10 +139,12 @@ class Transactions:
             says otherwise (0 PING only, 1 also READ, 2 everything, the factory default).
         hardware_error_address: the Hardware Error Status register (protocol 2.0
             X-series: 70), read to name an alert's cause; None not to read it.
+        max_latency: the most an attempt's allowance may grow to with the measured
+            lateness and each retry [s]; 0 (or at most the timing's latency) keeps it fixed.
     """
 
     def __init__(self, link: ByteLink, protocol: int, timing: BusTiming, retries: int = 2,
-                 status_return_level: int = 2, hardware_error_address: int | None = None):
+                 status_return_level: int = 2, hardware_error_address: int | None = None, max_latency: float = 0.0):
         if retries < 0:
             raise ValueError(f"bus retries must be >= 0, got {retries}")
         self.link = link
@@ -141,6 +154,7 @@ class Transactions:
         self.retries = retries
         self.status_return_level = status_return_level
         self.hardware_error_address = hardware_error_address
+        self.max_latency = max_latency
         self.levels: dict[int, int] = {}
         self.stats = BusStats()
         self._parser = self.codec.parser(status=True)
@@ -197,20 +211,31 @@ class Transactions:
         with self._lock:
             self._line_free = self._transmit(frame) + self.timing.wire_time(len(frame))
 
-    def _exchange(self, plan: Plan) -> tuple[dict[int, Packet], int]:
+    def _extra(self, attempt: int) -> float:
+        """What attempt ``attempt`` (0 first) is allowed beyond the timing's latency [s] (see the module docstring)."""
+        latency = self.timing.latency
+        if self.max_latency <= latency:
+            return 0.0
+        base = max(latency, 2.0 * self.stats.lateness.p99())
+        return min(self.max_latency, base * 2**attempt) - latency
+
+    def _exchange(self, plan: Plan, extra: float = 0.0) -> tuple[dict[int, Packet], int]:
         """Send the plan's frame; collect its status packets until all came or time ran out.
 
         Returns the packets by id and the number of corrupt frames seen.
         """
-        return self._collect(plan, self._transmit(plan.frame))
+        return self._collect(plan, self._transmit(plan.frame), extra)
 
-    def _collect(self, plan: Plan, start: float) -> tuple[dict[int, Packet], int]:
-        """The status packets of the plan's frame, sent at ``start``, and the corrupt frames seen."""
+    def _collect(self, plan: Plan, start: float, extra: float = 0.0) -> tuple[dict[int, Packet], int]:
+        """The status packets of the plan's frame, sent at ``start``, and the corrupt frames seen.
+
+        ``extra`` [s] is allowed beyond the plan's timeout (:meth:`_extra`).
+        """
         link, parser, stats, lengths = self.link, self._parser, self.stats, plan.lengths
         if not lengths:
             self._line_free = start + self.timing.wire_time(len(plan.frame))
             return {}, 0
-        deadline = start + plan.timeout
+        deadline = start + plan.timeout + extra
         if len(lengths) > 1:
             # Sleep through a chain of replies but its last part, so select wakes for few of them.
             pause = start + plan.expected - WAKE_EARLY - link.now()
@@ -264,10 +289,11 @@ class Transactions:
             for attempt in range(tried, self.retries + 1):
                 if attempt:
                     self.stats.retries += 1
-                    self._drain(plan.timeout)  # late replies to the failed attempt must not answer this one
+                    # late replies to the failed attempt must not answer this one
+                    self._drain(plan.timeout + self._extra(attempt - 1))
                     if replan is not None:
                         plan = replan([i for i in ids if i not in results])
-                got, bad = self._exchange(plan)
+                got, bad = self._exchange(plan, self._extra(attempt))
                 corrupt += bad
                 for servo_id, packet in got.items():
                     verdict = self._verdict(packet, ids[servo_id])
@@ -282,7 +308,7 @@ class Transactions:
                 if len(results) == len(ids):
                     break
             else:
-                self._drain(plan.timeout)  # nor answer the next request
+                self._drain(plan.timeout + self._extra(self.retries))  # nor answer the next request
         if len(results) < len(ids):
             raise self._failed(plan, tuple(i for i in ids if i not in results), corrupt, rejected)
         if flagged:
@@ -302,9 +328,14 @@ class Transactions:
         if corrupt:
             return CorruptReplyError.corrupt_reply(
                 servos(missing), f"to {plan.what} ({corrupt} bad frames, {tries})", ids=missing)
-        allowance = (plan.timeout - plan.expected) * 1e3
+        allowances = [(plan.timeout + self._extra(k) - plan.expected) * 1e3 for k in range(self.retries + 1)]
+        if len(set(allowances)) == 1:
+            allowed = f"each allowed {allowances[0]:.1f} ms"
+        else:
+            allowed = (f"allowed {', '.join(f'{a:.1f}' for a in allowances)} ms (with the lateness measured, at most "
+                       f"{self.max_latency * 1e3:g} ms)")
         return NoReplyError.no_reply(
-            servos(missing), f"to {plan.what} ({tries}, each allowed {allowance:.1f} ms past its "
+            servos(missing), f"to {plan.what} ({tries}, {allowed} past its "
             f"{plan.expected * 1e3:.2f} ms of wire time; {self.stats.lateness.describe()})", ids=missing)
 
     def _verdict(self, packet: Packet, size: int) -> Verdict:
