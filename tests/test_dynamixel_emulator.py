@@ -59,7 +59,9 @@ def test_lockstep_physics_advances_one_period_per_goal_sync_write():
     emu = physics_emulator("mujoco", "mini_hubo", lockstep=True, rate=200.0, model_wire_time=False)
     with emu:
         ser = open_serial(emu.port, 1_000_000)
-        bus = DynamixelBus(SerialLink(ser), 1, BusTiming(1_000_000, latency=TEST_LATENCY))
+        # lockstep: the last read waits for 40 physics periods, however busy the machine (the driver's
+        # lockstep_latency_ms)
+        bus = DynamixelBus(SerialLink(ser), 1, BusTiming(1_000_000, latency=2.0))
         ids = list(range(1, 23))
         start = emu.backend.physics.time
         goal = RX28["goal_position"]
