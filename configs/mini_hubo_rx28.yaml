@@ -1,11 +1,14 @@
 # mini_hubo on its Dynamixel RX-28 servos (mini tier): protocol 1.0, 1 Mbps, return delay 0.
 # Only the driver section differs from configs/mini_hubo_mujoco.yaml, plus the rate: one
 # tick's bus traffic (22 READs, a BULK_READ of the ankle F/T and pelvis IMU nodes, one
-# SYNC_WRITE) is ≈5.9 ms of wire time, so 100 Hz leaves headroom on a USB adapter.
+# SYNC_WRITE) is ≈5.9 ms of wire time; 50 Hz, the thesis's Mini-Hubo rate, in real time.
+# Through a USB-serial adapter each READ also waits for its latency timer: set it to 1 ms
+# (echo 1 > /sys/bus/usb-serial/devices/ttyUSB0/latency_timer); even then an FT232R holds
+# about 22 Hz with 22 READs (docs/performance.md, "USB-serial adapter"), so on the robot
+# lower loop.rate or use an FT232H.
 #   Robot:    conductor run configs/mini_hubo_rx28.yaml scripts/stand.py
-#   Emulated: conductor emulate dynamixel --physics mujoco --platform mini_hubo --variant rx28 --clock realtime
-#             then add --set driver.options.port=/dev/pts/N (the path it prints); on a busy host
-#             also --set driver.options.latency_ms=50 (the emulator shares the CPU with the loop)
+#   Emulated: conductor emulate dynamixel --config configs/mini_hubo_rx28.yaml --physics mujoco
+#             then add --set driver.options.port=/dev/pts/N (the path it prints)
 platform: mini_hubo
 driver:
   name: dynamixel
