@@ -1,11 +1,12 @@
 # mini_hubo on its Dynamixel XM430-W350 servos (mini tier, X-series build): protocol 2.0, 1 Mbps, return delay 0.
 # Only the driver section differs from configs/mini_hubo_mujoco.yaml, plus the rate: one
 # tick's bus traffic (one SYNC_READ of 22 servos, a BULK_READ of the ankle F/T and pelvis IMU nodes, one
-# SYNC_WRITE) is ≈7.2 ms of wire time, so 100 Hz leaves headroom on a USB adapter.
+# SYNC_WRITE) is ≈7.2 ms of wire time. Through a USB-serial adapter the replies also wait for its latency
+# timer: at 1 ms an FT232R allows about 91 Hz, an FT232H 111 Hz, the 16 ms default 24 Hz
+# (docs/performance.md): on an FT232R lower loop.rate, or use an FT232H.
 #   Robot:    conductor run configs/mini_hubo_xm430.yaml scripts/stand.py
-#   Emulated: conductor emulate dynamixel --physics mujoco --platform mini_hubo --variant xm430 --clock realtime
-#             then add --set driver.options.port=/dev/pts/N (the path it prints); on a busy host
-#             also --set driver.options.latency_ms=50 (the emulator shares the CPU with the loop)
+#   Emulated: conductor emulate dynamixel --config configs/mini_hubo_xm430.yaml --physics mujoco
+#             then add --set driver.options.port=/dev/pts/N (the path it prints)
 platform: mini_hubo
 driver:
   name: dynamixel
