@@ -285,16 +285,11 @@ def run_protocol(protocol: int, seconds: float, chain: str | None) -> dict[tuple
 
 def adapter_rates() -> None:
     """The driver's own tick through the USB-serial adapter model, on the fake clock (no host CPU time)."""
-    from conductor.driver import DriverContext
-    from conductor.runtime import load_platform
-    from conductor.state import Schema, State
-    from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
-    from conductor_drivers.dynamixel.emulator.adapter import ftdi
-    from conductor_drivers.dynamixel.emulator.chain import EmulatorConfig, ServoChain
-    from conductor_drivers.dynamixel.emulator.link import ChainLink
-    from conductor_platforms.dynamixel_tables import hardware_of
+    sys.path.append(str(Path(__file__).resolve().parents[1] / "tests"))
+    from dynamixel_fixtures import tick_time
 
-    platform = load_platform("mini_hubo")
+    from conductor_drivers.dynamixel.emulator.adapter import ftdi
+
     settings = [("no adapter (the wire alone)", None), ("FT232R, latency timer 16 ms (FTDI default)", ftdi(16)),
                 ("FT232R, 1 ms", ftdi(1)), ("FT232R, 1 ms, write in the reply's frame", ftdi(1, same_frame=True)),
                 ("FT232H (high speed), 16 ms", ftdi(16, True)), ("FT232H, 1 ms", ftdi(1, True))]
@@ -303,27 +298,9 @@ def adapter_rates() -> None:
     for label, adapter in settings:
         cells = []
         for variant in ("rx28", "xm430"):
-            table = hardware_of(platform).table(variant)
-            config = EmulatorConfig(protocol=table.protocol, ids=tuple(s.id for s in table.servos),
-                                    model=table.servos[0].model, sensor_nodes={100: "ft", 101: "ft", 102: "imu"})
-            link = ChainLink(ServoChain.from_config(config), adapter=adapter and dataclasses.replace(adapter))
-            driver = DynamixelDriver(platform, DynamixelOptions(port="memory", variant=variant, latency_ms=20),
-                                     DriverContext(0.01, False))
-            driver._open_link = lambda link=link: link
-            state = State(Schema.for_platform(platform))
-            driver.configure()
-            driver.activate()
-            driver.read(state)
-            state.assign("joint.*.cmd", np.clip(state.view("joint.*.pos"), driver.lower, driver.upper))
-            start, ticks = link.clock.now(), 50
-            for _ in range(ticks):
-                driver.read(state)
-                driver.write(state)
-            elapsed = (link.clock.now() - start) / ticks
-            driver.close()
+            elapsed = tick_time(variant, adapter and dataclasses.replace(adapter))
             cells.append(f"{1 / elapsed:6.1f} Hz {elapsed * 1e3:5.1f} ms")
         print(f"  {label:45} {cells[0]:>16} {cells[1]:>16}")
-
 
 def main(argv: list[str]) -> int:
     """Run the comparison and print one table."""

@@ -33,6 +33,48 @@ TEST_LATENCY = 0.05
 FAKE_LATENCY = 0.002
 
 
+def tick_time(variant: str, adapter=None, ticks: int = 50) -> float:
+    """Seconds per driver tick (read + write) of Mini-Hubo's ``variant`` on the in-memory chain behind ``adapter``.
+
+    On the fake clock: the wire, the servos' return delays and the USB-serial
+    adapter model (:class:`~conductor_drivers.dynamixel.emulator.adapter.UsbSerialAdapter`,
+    None for none), no host CPU time. Used by ``tests/test_dynamixel_adapter.py``
+    and ``bench/dynamixel.py``.
+    """
+    import numpy as np
+
+    from conductor.driver import DriverContext
+    from conductor.runtime import load_platform
+    from conductor.state import Schema, State
+    from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
+    from conductor_platforms.dynamixel_tables import hardware_of
+
+    platform = load_platform("mini_hubo")
+    table = hardware_of(platform).table(variant)
+    config = EmulatorConfig(protocol=table.protocol, ids=tuple(s.id for s in table.servos),
+                            model=table.servos[0].model, sensor_nodes={100: "ft", 101: "ft", 102: "imu"})
+    link = ChainLink(ServoChain.from_config(config), adapter=adapter)
+    driver = DynamixelDriver(platform, DynamixelOptions(port="memory", variant=variant, latency_ms=20),
+                             DriverContext(0.01, False))
+    driver._open_link = lambda: link
+    state = State(Schema.for_platform(platform))
+    driver.configure()
+    try:
+        driver.activate()
+        driver.read(state)
+        state.assign("joint.*.cmd", np.clip(state.view("joint.*.pos"), driver.lower, driver.upper))
+        start = link.clock.now()
+        for _ in range(ticks):
+            driver.read(state)
+            driver.write(state)
+        elapsed = link.clock.now() - start
+        if driver.metrics()["timeouts"]:
+            raise AssertionError(f"{variant} behind {adapter}: {driver.metrics()['timeouts']} timeouts")
+    finally:
+        driver.close()
+    return elapsed / ticks
+
+
 def bus_on(link: ByteLink, config: EmulatorConfig, retries: int, latency: float, **bus) -> DynamixelBus:
     """A bus on ``link`` timed for the chain ``config`` describes."""
     timing = BusTiming(config.baud, return_delay=config.return_delay_us * 1e-6, latency=latency)

@@ -11,19 +11,11 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 import pytest
+from dynamixel_fixtures import tick_time
 
-from conductor.driver import DriverContext
-from conductor.runtime import load_platform
-from conductor.state import Schema, State
-from conductor_drivers.dynamixel.driver import DynamixelDriver, DynamixelOptions
 from conductor_drivers.dynamixel.emulator.adapter import UsbSerialAdapter, ftdi
-from conductor_drivers.dynamixel.emulator.chain import EmulatorConfig, ServoChain
-from conductor_drivers.dynamixel.emulator.link import ChainLink
-from conductor_platforms.dynamixel_tables import hardware_of
 
-PLATFORM = load_platform("mini_hubo")
 BYTE = 10e-6  # 1 Mbps
 
 
@@ -44,30 +36,6 @@ def test_a_short_reply_waits_for_the_latency_timer_and_a_long_one_goes_in_full_p
     assert adapter.to_line(0.0484) == pytest.approx(0.049) and adapter.to_line(0.049) == pytest.approx(0.050)
 
 
-def tick_rate(variant: str, adapter: UsbSerialAdapter | None, ticks: int = 50) -> float:
-    """Ticks per second of the driver's read + write through ``adapter`` (fake clock: no host CPU time)."""
-    table = hardware_of(PLATFORM).table(variant)
-    config = EmulatorConfig(protocol=table.protocol, ids=tuple(s.id for s in table.servos),
-                            model=table.servos[0].model, sensor_nodes={100: "ft", 101: "ft", 102: "imu"})
-    link = ChainLink(ServoChain.from_config(config), adapter=adapter)
-    driver = DynamixelDriver(PLATFORM, DynamixelOptions(port="memory", variant=variant, latency_ms=20),
-                             DriverContext(0.01, False))
-    driver._open_link = lambda: link
-    state = State(Schema.for_platform(PLATFORM))
-    driver.configure()
-    driver.activate()
-    driver.read(state)
-    state.assign("joint.*.cmd", np.clip(state.view("joint.*.pos"), driver.lower, driver.upper))
-    start = link.clock.now()
-    for _ in range(ticks):
-        driver.read(state)
-        driver.write(state)
-    elapsed = link.clock.now() - start
-    assert driver.metrics()["timeouts"] == 0
-    driver.close()
-    return ticks / elapsed
-
-
 @pytest.mark.parametrize(("variant", "adapter", "hz"), [
     ("rx28", None, 169.0),  # the wire alone: 22 READs, a BULK_READ and a SYNC_WRITE per tick
     ("rx28", ftdi(16), 2.8),  # each of the 23 replies waits for the 16 ms timer
@@ -77,7 +45,7 @@ def tick_rate(variant: str, adapter: UsbSerialAdapter | None, ticks: int = 50) -
     ("xm430", ftdi(1), 91.0),  # one SYNC_READ: full packets flow, only the last waits
 ])
 def test_the_rates_a_real_adapter_allows(variant, adapter, hz):
-    assert tick_rate(variant, adapter) == pytest.approx(hz, rel=0.01)
+    assert 1.0 / tick_time(variant, adapter) == pytest.approx(hz, rel=0.01)
 
 
 def test_the_pty_emulator_holds_replies_as_the_adapter_would(emulator, bus_for):
