@@ -66,7 +66,7 @@ def test_the_readme_commands_walk_mini_hubo_in_real_time(tmp_path):
         emulator.wait(timeout=10)
     summary = json.loads((out / "summary.json").read_text())
     achieved = summary["loop"]["achieved_rate_hz"]
-    if summary["script"].get("fell") and achieved < 0.9 * summary["rate_hz"]:
+    if summary["outcome"] == "fell" and achieved < 0.9 * summary["rate_hz"]:
         # the physics keeps wall time and the late loop does not: the machine, not the tier (a driver fault fails)
         pytest.skip(f"the loop ran {achieved:.1f} Hz of {summary['rate_hz']:g} (load {os.getloadavg()[0]:.1f}): "
                     "this machine did not keep real time, and the robot fell")

@@ -44,12 +44,12 @@ def test_decode_time_is_bounded():
     times = []
     for _ in range(20000):
         frame = Frame(rng.choice(REPLY_IDS), bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 8))))
-        start = time.perf_counter()
+        start = time.thread_time()  # CPU time: a descheduled thread is not a slow decoder
         try:
             DECODERS[rng.randint(0, 1)].decode(frame)
         except FrameError:
             pass
-        times.append(time.perf_counter() - start)
+        times.append(time.thread_time() - start)
     assert sum(times) / len(times) < MEAN_DECODE_SECONDS
     assert sorted(times)[int(0.999 * len(times))] < P999_DECODE_SECONDS
 
