@@ -31,6 +31,9 @@ def test_twenty_steps_on_dynamixel_match_the_virtual_tier(physics_chain, tmp_pat
                tmp_path / "mini")
     assert mini.ok, mini.message
     v, m = virtual.summary["script"], mini.summary["script"]
+    for tier, f in (("virtual", v), ("mini", m)):
+        print(tier, f"ZMP inside {f['zmp_inside_pct']:.2f} %, CoM {f['com_error_rms_m'] * 100:.2f} cm RMS, "
+              f"{f['distance_m']:.3f} m ({f['planned_distance_m']:.3f})")
     assert m["completed"] and not m["fell"] and m["steps"] >= 20
     assert m["zmp_inside_pct"] >= 98.0 and m["com_error_rms_m"] <= 0.02  # the virtual tier's acceptance
     assert m["com_error_rms_m"] <= max(0.005, 1.5 * v["com_error_rms_m"])

@@ -48,6 +48,11 @@ def test_twenty_steps_on_can_match_the_virtual_tier(platform, tmp_path):
     finally:
         backend.close()
     assert can.ok, can.message
+    for tier, result in (("virtual", virtual), ("can", can)):
+        f = result.summary["script"]
+        print(platform, tier, f"ZMP inside {f['zmp_inside_pct']:.2f} %, CoM {f['com_error_rms_m'] * 100:.2f} cm RMS, "
+              f"{f['distance_m']:.3f} m ({f['planned_distance_m']:.3f})")
+    print(platform, "bus load", [f"{bus['load']:.1%}" for bus in can.summary["driver_metrics"]["buses"]])
     check_walk(can.summary["script"])
     for bus in can.summary["driver_metrics"]["buses"]:
         assert bus["load"] <= 0.60, bus  # frames actually sent, exact bit stuffing
