@@ -171,15 +171,19 @@ class Driver(abc.ABC, Generic[OptionsT]):
             return
         self._send_targets(self.command(state))
 
-    def safe_state(self) -> None:
-        """E-stop: ``context.safe_mode`` on every actuator, then latch. Idempotent; never raises.
+    def safe_state(self, mode: SafeMode | None = None) -> None:
+        """E-stop: ``mode`` (default ``context.safe_mode``) on every actuator, then latch. Idempotent; never raises.
 
         Before :meth:`activate` it latches ``"torque_off"``; unconfigured or
-        closed, there is nothing to make safe. Errors go to :attr:`safe_state_error`.
+        closed, there is nothing to make safe. A latched ``hold`` may be escalated
+        to ``torque_off`` (a driver server's policy after its controller is lost),
+        never the other way. Errors go to :attr:`safe_state_error`.
         """
         if self.phase is Phase.ACTIVE:
-            self._latch(self.context.safe_mode)
+            self._latch(mode or self.context.safe_mode)
         elif self.phase is Phase.CONFIGURED:
+            self._latch("torque_off")
+        elif self.phase is Phase.LATCHED and mode == "torque_off" and self.latched_mode == "hold":
             self._latch("torque_off")
 
     def close(self) -> None:

@@ -195,9 +195,11 @@ def _shut_down(assembly: Assembly, ending: Ending, configured: bool) -> None:
 def execute(assembly: Assembly, *, out_dir: Path, stop: StopRequest | None = None, progress: bool = False) -> Ending:
     """Run an assembled run into ``out_dir``: the whole driver lifecycle, and the cleanup on every path.
 
-    ``stop`` (installed by the caller) ends the loop at the next tick boundary; None: no stop requests.
+    ``stop`` (installed by the caller) ends the loop at the next tick boundary; None: the script
+    context's (``assembly.ctx.stop``, on which algorithms request stops), with no signal handlers.
     """
-    a, stop = assembly, stop or StopRequest()
+    a = assembly
+    stop = stop or a.ctx.stop
     ending = Ending(safety=Safety(a.platform, a.config.safety, a.period), timer=TickTimer(a.stages, a.period))
     started, configured = time.perf_counter(), False
     try:
@@ -232,7 +234,10 @@ def execute(assembly: Assembly, *, out_dir: Path, stop: StopRequest | None = Non
 def _stop_message(stop: StopRequest, ending: Ending, assembly: Assembly, *, at_once: bool, configured: bool) -> str:
     """``e-stop (SIGUSR1, conductor estop) at t=2.35 s; the driver is latched in its safe state (hold)``."""
     e_stop = stop.outcome == "e-stop"
-    cause = f"e-stop ({stop.signal}, conductor estop)" if e_stop else f"{stop.outcome} by {stop.signal}"
+    if stop.source:
+        cause = f"{stop.outcome} ({stop.source})"
+    else:
+        cause = f"e-stop ({stop.signal}, conductor estop)" if e_stop else f"{stop.outcome} by {stop.signal}"
     if at_once:
         when = ", at once by a second signal"
     else:
@@ -320,7 +325,7 @@ def run(config: RunConfig, script_path: str | Path, out_dir: str | Path, *,
     """
     assembly = assemble(config=config, script=script_path, config_name=config_name)  # validate; touch nothing
     # signals and e-stop are handled before the run can be found; then lock --out, archive the earlier run
-    with StopRequest() as stop, claim(out_dir, config=config_name, script=str(assembly.script_path)) as out:
+    with assembly.ctx.stop as stop, claim(out_dir, config=config_name, script=str(assembly.script_path)) as out:
         ending = execute(assembly, out_dir=out.path, stop=stop, progress=progress)  # safe state on every path
         return summarize(assembly, ending, out=out)  # summary.json
 

@@ -33,6 +33,7 @@ from conductor.algorithm import Algorithm
 from conductor.config import RunConfig
 from conductor.errors import ConductorError, ConfigError, PluginError
 from conductor.platform import Platform
+from conductor.stopping import StopRequest
 from conductor.typed import from_data
 
 P = TypeVar("P")
@@ -52,6 +53,9 @@ class ScriptContext:
         points2d: rerun entity -> (x variable, y variable), logged as a moving point
             (e.g. ``{"top/zmp": ("zmp.x", "zmp.y")}`` for a top view).
         static: (rerun entity, archetype) pairs logged once, timeless (footprints).
+        stop: the run's stop request (signals, ``conductor estop``); an algorithm that may
+            end the run, such as an operator's e-stop over the teleop link, calls its
+            :meth:`~conductor.stopping.StopRequest.request`.
     """
 
     platform: Platform
@@ -62,6 +66,7 @@ class ScriptContext:
     duration: float | None = None
     points2d: dict[str, tuple[str, str]] = field(default_factory=dict)
     static: list[tuple[str, Any]] = field(default_factory=list)
+    stop: StopRequest = field(default_factory=StopRequest)
 
     def params(self, cls: type[P]) -> P:
         """The config's ``script:`` section validated as dataclass ``cls``.

@@ -46,6 +46,8 @@ class StopRequest:
     Attributes:
         code: highest :data:`STOP_CODES` value requested so far (0: none).
         signal: name of the signal behind ``code`` (``"SIGTERM"``), or None.
+        source: who asked when ``code`` comes from :meth:`request`, not a signal
+            (``"operator link: ..."``), or None.
         urgent: while True, a second signal raises :class:`KeyboardInterrupt` at once.
     """
 
@@ -53,6 +55,7 @@ class StopRequest:
         self.code = 0
         self.signal: str | None = None
         self.urgent = False
+        self.source: str | None = None
         self._received = 0
         self._previous: dict[int, object] = {}
 
@@ -60,6 +63,17 @@ class StopRequest:
     def outcome(self) -> str:
         """The run outcome this request stands for (``running`` when none)."""
         return STOP_CODES[self.code]
+
+    def request(self, code: int, source: str) -> None:
+        """Record a stop that comes from inside the run (an operator's e-stop over the teleop link).
+
+        The loop honours it like a signal's, at the end of the tick; ``code`` ranks as
+        the signals' do (:data:`STOP_CODES`), ``source`` is named in the run's message.
+        """
+        if code not in STOP_CODES or code == 0:
+            raise ValueError(f"stop code {code!r} is not one of {sorted(STOP_CODES)[1:]}")
+        if code >= self.code:
+            self.code, self.signal, self.source = code, None, source
 
     def install(self) -> bool:
         """Handle :data:`SIGNALS` until :meth:`restore`; False (nothing installed) off the main thread."""
@@ -88,7 +102,7 @@ class StopRequest:
         self._received += 1
         code = SIGNALS[signum]
         if code >= self.code:
-            self.code, self.signal = code, signal.Signals(signum).name
+            self.code, self.signal, self.source = code, signal.Signals(signum).name, None
         if self.urgent and self._received > 1:
             self.urgent = False
             raise KeyboardInterrupt(f"second stop signal ({signal.Signals(signum).name})")
