@@ -7,11 +7,22 @@ Zenoh session in the project is opened by :func:`open_session` from
 and only explicit ``tcp/127.0.0.1:PORT`` endpoints: the ones it listens on and
 the ones it connects to. Anything else is rejected with a
 :class:`~conductor.errors.ConfigError` naming the field before a socket opens.
+
+Two machines (a controller and its driver server, an operator station and the
+robot) need a network address. A lab allows one explicitly, per machine, with
+the environment variable :data:`ALLOW_ENV` (``CONDUCTOR_ZENOH_ALLOW=192.168.10.2,192.168.10.3``):
+a comma-separated list of literal IPv4 unicast addresses that endpoints may then
+name as well as 127.0.0.1 (``docs/split-processes.md``). It is an environment
+variable, not a config field, so a config file copied from a lab cannot open a
+laptop to its network. Wildcards (``0.0.0.0``), multicast, broadcast, host names,
+UDP and scouting stay refused whatever it says.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
+import os
 import re
 from collections.abc import Sequence
 from typing import Any
@@ -20,20 +31,41 @@ import zenoh
 
 from conductor.errors import ConfigError
 
-#: The only endpoint form allowed: TCP on the IPv4 loopback address.
-LOOPBACK = re.compile(r"tcp/127\.0\.0\.1:(\d{1,5})")
+#: The endpoint form: TCP on an IPv4 address, which must be 127.0.0.1 or one of :data:`ALLOW_ENV`.
+TCP_IPV4 = re.compile(r"tcp/(\d{1,3}(?:\.\d{1,3}){3}):(\d{1,5})")
+#: Environment variable listing the network addresses a lab allows besides 127.0.0.1.
+ALLOW_ENV = "CONDUCTOR_ZENOH_ALLOW"
+
+
+def allowed_addresses() -> frozenset[str]:
+    """The IPv4 unicast addresses :data:`ALLOW_ENV` allows (empty when unset).
+
+    Raises:
+        ConfigError: an entry is not a literal IPv4 unicast address (naming it).
+    """
+    out = set()
+    for item in filter(None, (part.strip() for part in os.environ.get(ALLOW_ENV, "").split(","))):
+        try:
+            address = ipaddress.IPv4Address(item)
+        except ValueError:
+            raise ConfigError(f"{ALLOW_ENV}: {item!r} is not a literal IPv4 address") from None
+        if address.is_unspecified or address.is_multicast or address == ipaddress.IPv4Address("255.255.255.255"):
+            raise ConfigError(f"{ALLOW_ENV}: {item!r} is a wildcard, multicast or broadcast address, never allowed")
+        out.add(str(address))
+    return frozenset(out)
 
 
 def check_endpoint(endpoint: Any, path: str, listen: bool) -> str:
-    """``endpoint`` if it is ``tcp/127.0.0.1:PORT``; port 0 (any free port) only to listen.
+    """``endpoint`` if it is ``tcp/127.0.0.1:PORT`` or TCP on an allowed address; port 0 (any) only to listen.
 
     Raises:
         ConfigError: ``"<path>: ..."`` naming the endpoint and what is allowed.
     """
-    match = LOOPBACK.fullmatch(endpoint) if isinstance(endpoint, str) else None
-    if match is None:
-        raise ConfigError(f"{path}: {endpoint!r} is not a loopback endpoint (expected tcp/127.0.0.1:PORT)")
-    port, lowest = int(match.group(1)), 0 if listen else 1
+    match = TCP_IPV4.fullmatch(endpoint) if isinstance(endpoint, str) else None
+    if match is None or (match.group(1) != "127.0.0.1" and match.group(1) not in allowed_addresses()):
+        raise ConfigError(f"{path}: {endpoint!r} is not a loopback endpoint (expected tcp/127.0.0.1:PORT; a lab "
+                          f"allows a network address with {ALLOW_ENV}, see docs/split-processes.md)")
+    port, lowest = int(match.group(2)), 0 if listen else 1
     if not lowest <= port <= 65535:
         raise ConfigError(f"{path}: port {port} is outside [{lowest}, 65535]")
     return endpoint
@@ -48,7 +80,8 @@ def zenoh_config_data(listen: Sequence[str], connect: Sequence[str], path: str =
         path: config field of the endpoints, for error messages (``stream``, ``script.teleop``).
 
     Raises:
-        ConfigError: an endpoint is not ``tcp/127.0.0.1:PORT``, or there is none at all.
+        ConfigError: an endpoint is not ``tcp/127.0.0.1:PORT`` (nor on an address of
+            :data:`ALLOW_ENV`), or there is none at all.
     """
     listen = [check_endpoint(e, f"{path}.listen[{i}]", True) for i, e in enumerate(listen)]
     connect = [check_endpoint(e, f"{path}.connect[{i}]", False) for i, e in enumerate(connect)]
@@ -63,7 +96,7 @@ def zenoh_config_data(listen: Sequence[str], connect: Sequence[str], path: str =
 
 
 def zenoh_config(listen: Sequence[str], connect: Sequence[str], path: str = "zenoh") -> zenoh.Config:
-    """A ``zenoh.Config``: peer mode, multicast scouting off, only the given loopback endpoints."""
+    """A ``zenoh.Config``: peer mode, multicast scouting off, only the given (checked) endpoints."""
     return zenoh.Config.from_json5(json.dumps(zenoh_config_data(listen, connect, path)))
 
 
