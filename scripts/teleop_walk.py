@@ -3,9 +3,10 @@
     conductor run configs/mini_hubo_mujoco.yaml scripts/teleop_walk.py --set loop.clock=wall \
         --set script.duration=120 --set 'script.teleop.listen=[tcp/127.0.0.1:7448]'
 
-The operator publishes JSON such as ``{"steps": 4, "stride": 0.04}`` on
-``conductor/<platform>/teleop/command`` and reads statuses on
-``conductor/<platform>/teleop/status`` (``docs/teleop-and-streaming.md``).
+The operator publishes signed JSON such as ``{"steps": 4, "stride": 0.04}``,
+``{"stop": true}`` or ``{"estop": true}`` on ``conductor/<platform>/teleop/command``
+and reads statuses on ``conductor/<platform>/teleop/status``
+(``docs/teleop-and-streaming.md``); ``conductor console`` is a web page that does both.
 The gait (SSP, DSP, foot lift) is the walking script's, sized from the
 platform (``scripts/walk.py``); the CoM height is fixed for the whole run, fitted
 so that ``max_stride`` is within the legs' reach and joint limits. Every
@@ -79,7 +80,8 @@ def build(ctx):
         ctx.add("posture", pose="home")
         teleop = ctx.add(TeleopWalking(ctx.platform, gait, params.teleop, terrain, offset, rate,
                                        ready_after=ctx.config.safety.ramp_time,
-                                       check_plan=lambda plan: WALK.check_limits(plan, ctx.platform)))
+                                       check_plan=lambda plan: WALK.check_limits(plan, ctx.platform),
+                                       stop=ctx.stop))
         if params.stabilize:
             ctx.add(Balance(ctx.platform, teleop.walk.plan.com_height, offset, params=params.balance, rate=rate))
     except (ConfigError, ValueError) as exc:

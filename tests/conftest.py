@@ -17,8 +17,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parents[1]
 PLUGIN_SRC = Path(__file__).parent / "plugin_example"
 
-#: Fixture modules shared by the wire-tier tests, registered once for every test module.
-pytest_plugins = ["dynamixel_fixtures", "hubo_can_fixtures"]
+#: Fixture modules shared by the wire-tier and teleop tests, registered once for every test module.
+pytest_plugins = ["dynamixel_fixtures", "hubo_can_fixtures", "teleop_fixtures"]
 
 
 @pytest.fixture(autouse=True, scope="session")

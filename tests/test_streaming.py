@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from teleop_fixtures import free_port, loopback
 
 from conductor.errors import ConfigError
 from conductor.state import Schema, State
@@ -23,18 +24,6 @@ from conductor_platforms import mini_hubo
 
 PLATFORM = mini_hubo.PLATFORM
 KEY = "conductor/mini_hubo/state"
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def loopback(port: int) -> str:
-    """``tcp/127.0.0.1:PORT``."""
-    return f"tcp/127.0.0.1:{port}"
 
 
 def _ipv4(hex_address: str) -> str:

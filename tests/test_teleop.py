@@ -1,49 +1,27 @@
 """Teleoperated walking over Zenoh: command validation, and lockstep MuJoCo runs driven by a test operator.
 
-The operator is a Zenoh session of the test on a free loopback port; the run
-(``scripts/teleop_walk.py`` on ``configs/mini_hubo_mujoco.yaml``) connects to
-it from a thread. Figures are read back from the run's Parquet log.
-
-Every Zenoh session here comes from ``open_session`` (multicast scouting disabled, loopback only).
+The harness (a signing operator session, the run on a thread, a bare robot) is
+``tests/teleop_fixtures.py``. Figures are read back from the run's Parquet log.
 """
 
 from __future__ import annotations
 
-import gc
-import json
 import math
-import queue
 import re
 import socket
-import threading
-import time
-from collections.abc import Callable
-from pathlib import Path
-from typing import Any
 
 import numpy as np
-import pandas as pd
 import pytest
-import zenoh
+from teleop_fixtures import CONFIG, BareRobot, Run, tilt_deg
 
 from conductor.config import load_config
 from conductor.errors import ConfigError
-from conductor.runtime import run
-from conductor.state import Schema, State
-from conductor.zenoh_config import open_session
-from conductor_algorithms.teleop import TeleopWalking, command_params, parse_command
+from conductor_algorithms.teleop import command_params, parse_command
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_platforms import mini_hubo
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "configs" / "mini_hubo_mujoco.yaml"
-SCRIPT = ROOT / "scripts" / "teleop_walk.py"
-COMMAND_KEY = "conductor/mini_hubo/teleop/command"
-STATUS_KEY = "conductor/mini_hubo/teleop/status"
 #: Forward stride of the commands [m].
 STRIDE = 0.04
-#: Wall-clock bound of one wait or run [s].
-WAIT = 120.0
 
 BAD_COMMANDS = [
     (b'{"steps": 4, "stride": "far"}', r"command\.stride: expected a number, got 'far'"),
@@ -58,96 +36,6 @@ BAD_COMMANDS = [
 ]
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that nothing listens on right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def loopback(port: int) -> str:
-    """``tcp/127.0.0.1:PORT``."""
-    return f"tcp/127.0.0.1:{port}"
-
-
-class Operator:
-    """The test's side of the link: sends commands, collects the robot's statuses in order."""
-
-    def __init__(self):
-        self.port = free_port()
-        self.session = open_session([loopback(self.port)], [])
-        self.inbox: queue.Queue = queue.Queue()
-        self.statuses: list[dict[str, Any]] = []
-        self._subscriber = self.session.declare_subscriber(
-            STATUS_KEY, zenoh.handlers.Callback(lambda s: self.inbox.put(json.loads(s.payload.to_bytes()))))
-
-    def send(self, command: dict | bytes) -> None:
-        """Publish one command (a dict is sent as JSON)."""
-        self.session.put(COMMAND_KEY, command if isinstance(command, bytes) else json.dumps(command))
-
-    def close(self) -> None:
-        """Close the session."""
-        self.session.close()
-
-
-@pytest.fixture
-def operator():
-    """An operator session on a free port, closed after the test."""
-    op = Operator()
-    yield op
-    op.close()
-
-
-class Run:
-    """``scripts/teleop_walk.py`` in lockstep on a thread, its teleop session connected to the operator."""
-
-    def __init__(self, out: Path, operator: Operator, duration: float):
-        self.out, self.operator, self.port = out, operator, free_port()
-        config = load_config(CONFIG, ["record.rerun=false", f"script.duration={duration}",
-                                      f"script.teleop.listen=[{loopback(self.port)}]",
-                                      f"script.teleop.connect=[{loopback(operator.port)}]"])
-        self._outcome: dict[str, Any] = {}
-        self._thread = threading.Thread(target=self._run, args=(config,), daemon=True)
-        self._thread.start()
-
-    def _run(self, config) -> None:
-        try:
-            self._outcome["result"] = run(config, SCRIPT, self.out)
-        except BaseException as exc:  # reported by wait() and finish()
-            self._outcome["error"] = exc
-
-    def wait(self, predicate: Callable[[dict], bool]) -> dict[str, Any]:
-        """The next status satisfying ``predicate``; fails at once if the run has ended without one."""
-        deadline = time.monotonic() + WAIT
-        while time.monotonic() < deadline:
-            try:
-                status = self.operator.inbox.get(timeout=0.1)
-            except queue.Empty:
-                if not self._thread.is_alive() and self.operator.inbox.empty():
-                    pytest.fail(f"the run ended ({self._outcome}) before the status; "
-                                f"last: {self.operator.statuses[-3:]}")
-                continue
-            self.operator.statuses.append(status)
-            if predicate(status):
-                return status
-        pytest.fail(f"no matching status within {WAIT} s; last: {self.operator.statuses[-3:]}")
-
-    def finish(self):
-        """Wait for the run; return its result and log, after checking its teleop session was closed."""
-        self._thread.join(WAIT)
-        assert not self._thread.is_alive(), f"the run did not end within {WAIT} s"
-        assert "result" in self._outcome, self._outcome
-        gc.collect()
-        with socket.socket() as s:  # the robot's listener is gone: its session was closed
-            s.bind(("127.0.0.1", self.port))
-        return self._outcome["result"], pd.read_parquet(self.out / "log")
-
-
-def tilt_deg(log: pd.DataFrame) -> np.ndarray:
-    """Pelvis tilt from the vertical, from the simulator's roll and pitch [deg]."""
-    return np.degrees(np.arccos(np.cos(log["truth.base.roll"]) * np.cos(log["truth.base.pitch"])))
-
-
 @pytest.mark.parametrize("payload,reason", BAD_COMMANDS, ids=[r.split(":")[0] + f"-{i}" for i, (_, r) in
                                                                enumerate(BAD_COMMANDS)])
 def test_a_bad_command_is_rejected_naming_the_field(payload, reason):
@@ -157,43 +45,12 @@ def test_a_bad_command_is_rejected_naming_the_field(payload, reason):
         command_params(WalkParams(planner="preview", ssp=0.5, dsp=0.15), parse_command(payload), robot)
 
 
-class BareRobot:
-    """A :class:`TeleopWalking` stepped tick by tick on a bare state (no driver, no simulator)."""
-
-    def __init__(self, operator: Operator, **options: Any):
-        self.operator, self.port = operator, free_port()
-        link = {"listen": [loopback(self.port)], "connect": [loopback(operator.port)], **options.pop("link", {})}
-        self.teleop = TeleopWalking(mini_hubo.PLATFORM, WalkParams(planner="preview", ssp=0.5, dsp=0.15), link,
-                                    **options)
-        schema = Schema.for_platform(mini_hubo.PLATFORM, self.teleop.outputs())
-        self.teleop.bind(schema)
-        self.state = State(schema)
-        self.state["time"], self.tick = 0.0, 0
-        self.teleop.start(self.state)
-
-    def until(self, predicate: Callable[[dict], bool]) -> dict[str, Any]:
-        """Step (about 1 ms of wall time per tick) until a status satisfies ``predicate``."""
-        deadline = time.monotonic() + WAIT
-        while time.monotonic() < deadline:
-            self.state["time"] = self.tick * self.teleop.robot.dt
-            self.teleop.step(self.state)
-            self.tick += 1
-            try:
-                status = self.operator.inbox.get(timeout=0.001)
-            except queue.Empty:
-                continue
-            self.operator.statuses.append(status)
-            if predicate(status):
-                return status
-        pytest.fail(f"no matching status within {WAIT} s; last: {self.operator.statuses[-3:]}")
-
-
-def test_a_plan_check_rejects_when_dequeued_and_queue_zero_rejects_mid_walk(operator):
+def test_a_plan_check_rejects_when_dequeued_and_queue_zero_rejects_mid_walk(operator, key_file):
     def no_turns(plan):
         if plan.params.turn:
             raise ConfigError(f"turn: {plan.params.turn} deg is more than this test allows")
 
-    robot = BareRobot(operator, link={"queue": 0}, check_plan=no_turns)
+    robot = BareRobot(operator, key_file, link={"queue": 0}, check_plan=no_turns)
     robot.until(lambda s: s["status"] == "idle")
     operator.send({"steps": 2, "turn_deg": 10, "id": "T"})
     rejected = robot.until(lambda s: s["id"] == "T")
@@ -214,7 +71,7 @@ def test_a_plan_check_rejects_when_dequeued_and_queue_zero_rejects_mid_walk(oper
 
 def test_walks_the_commands_in_turn_from_the_planned_feet(tmp_path, operator):
     """A 4-step walk, a 20° turn and 2 steps along the new heading; a fourth command overflows the queue."""
-    robot = Run(tmp_path, operator, duration=20.0)
+    robot = Run(tmp_path / "run", operator, duration=20.0)
     robot.wait(lambda s: s["status"] == "idle")
     operator.send({"steps": 4, "stride": STRIDE, "id": "A"})
     operator.send({"steps": 2, "turn_deg": 10.0, "id": "B"})
@@ -250,7 +107,7 @@ def test_walks_the_commands_in_turn_from_the_planned_feet(tmp_path, operator):
 
 
 def test_malformed_commands_are_rejected_and_the_robot_stays_still(tmp_path, operator):
-    robot = Run(tmp_path, operator, duration=4.0)
+    robot = Run(tmp_path / "run", operator, duration=4.0)
     robot.wait(lambda s: s["status"] == "idle")
     for payload, _ in BAD_COMMANDS:
         operator.send(payload)
