@@ -8,6 +8,7 @@ Commands::
     conductor estop [OUT_DIR] [--wait S]                       e-stop a running run (no OUT_DIR: every one)
     conductor emulate NAME [ARGS ...]                          start a wire emulator (dynamixel, hubo-can)
     conductor campaign SPEC [--address A] [--workers N] [--out DIR]   many seeded runs (docs/campaigns.md)
+    conductor console [PLATFORM] [--robot EP] [--stream EP] [--port P]  the operator's web page on 127.0.0.1
     conductor --version
 
 CONFIG and SCRIPT are paths, or names of the configs and scripts shipped with
@@ -31,6 +32,7 @@ from pathlib import Path
 
 from conductor import __version__, registry, shipped
 from conductor.campaign import cli as campaign_cli
+from conductor.console import cli as console_cli
 from conductor.errors import ConductorError
 
 
@@ -218,6 +220,7 @@ SUBCOMMANDS: list[Subcommand] = [
                "found stopped, 1 when none was found or one did not stop within --wait."),
     Subcommand("emulate", "start a wire-level hardware emulator", _emulate_arguments, _emulate),
     Subcommand("campaign", campaign_cli.HELP, campaign_cli.arguments, campaign_cli.main, campaign_cli.DESCRIPTION),
+    Subcommand("console", console_cli.HELP, console_cli.arguments, console_cli.main, console_cli.DESCRIPTION),
 ]
 
 
