@@ -9,6 +9,7 @@ Commands::
     conductor emulate NAME [ARGS ...]                          start a wire emulator (dynamixel, hubo-can)
     conductor campaign SPEC [--address A] [--workers N] [--out DIR]   many seeded runs (docs/campaigns.md)
     conductor console [PLATFORM] [--robot EP] [--stream EP] [--port P]  the operator's web page on 127.0.0.1
+    conductor serve-driver CONFIG [--listen EP] [--out DIR]     the driver side of a split run (docs/split-processes.md)
     conductor --version
 
 CONFIG and SCRIPT are paths, or names of the configs and scripts shipped with
@@ -34,6 +35,7 @@ from conductor import __version__, registry, shipped
 from conductor.campaign import cli as campaign_cli
 from conductor.console import cli as console_cli
 from conductor.errors import ConductorError
+from conductor.remote import cli as remote_cli
 
 
 @dataclass(frozen=True)
@@ -221,6 +223,7 @@ SUBCOMMANDS: list[Subcommand] = [
     Subcommand("emulate", "start a wire-level hardware emulator", _emulate_arguments, _emulate),
     Subcommand("campaign", campaign_cli.HELP, campaign_cli.arguments, campaign_cli.main, campaign_cli.DESCRIPTION),
     Subcommand("console", console_cli.HELP, console_cli.arguments, console_cli.main, console_cli.DESCRIPTION),
+    Subcommand("serve-driver", remote_cli.HELP, remote_cli.arguments, remote_cli.main, remote_cli.DESCRIPTION),
 ]
 
 
