@@ -7,8 +7,8 @@ repetitions and the same statistic (the median of ``--repeat`` runs), and every
 figure is printed with the machine's load average (``os.getloadavg``): on a
 loaded machine the absolute times are inflated, the lead reruns on a quiet one.
 
-1. Planning the walking script's default walk (``scripts/walk.py``: ``walk_params``
-   with 20 steps and ``fit_com_height``, as ``build()`` resolves them, 200 Hz, flat
+1. Planning the walking script's default walk (20 steps, as ``scripts/walk.py``'s ``build()``
+   resolves it with ``conductor_algorithms.walk_setup.plan_for``, 200 Hz, flat
    ground): ``plan_walk`` and each of its stages (``plan_walk(timings=...)``), and
    the script's whole ``build()`` (which plans up to 18 times in ``fit_com_height``).
 2. The CoM planner against Drake's ``pydrake.planning.ZmpPlanner`` on the same ZMP
@@ -49,6 +49,7 @@ from conductor_algorithms import preview
 from conductor_algorithms.ik import LEG_JOINTS, rot_z, rpy, solve_legs
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_algorithms.walk_plan import plan_walk
+from conductor_algorithms.walk_setup import WalkSettings, plan_for
 from conductor_algorithms.walking import Walking
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,13 +93,11 @@ def ratio(slow: tuple[float, float], fast: tuple[float, float]) -> str:
 
 def script_walk(platform_name: str):
     """The walking script's default 20-step walk: (its config, WalkParams, WalkingRobot, CoM offset)."""
-    module = load_script(SCRIPT)
     config = load_config(ROOT / "configs" / f"{platform_name}_mujoco.yaml", ["script.steps=20"])
     platform = load_platform(platform_name)
-    params = module.walk_params(module.Params(steps=20), platform, config.safety.ramp_time)
-    offset = tuple(module.com_offset(platform))
-    robot = WalkingRobot.from_platform(platform, offset, config.loop.rate)
-    return config, module.fit_com_height(params, robot, platform, config.world.terrain), robot, offset
+    walk, offset = plan_for(WalkSettings(steps=20), platform, config.world.terrain, config.loop.rate,
+                            config.safety.ramp_time)
+    return config, walk, WalkingRobot.from_platform(platform, offset, config.loop.rate), offset
 
 
 def planning(platform_name: str, repeat: int) -> None:

@@ -160,9 +160,11 @@ class _Builder:
         self.links: list[Link] = []
         self.joints: list[JointSpec] = []
 
-    def link(self, name: str, role: str, body: Box, collide: bool = False) -> None:
+    def link(self, name: str, role: str, body: Box, collide: bool = False, collision: Box | None = None) -> None:
+        """A link whose inertia and visual are ``body``; it collides as ``collision`` (default ``body``) if
+        ``collide``."""
         mass = self.spec.masses[role] * self.scale
-        self.links.append(Link(name, mass, body, (body,) if collide else (), (body,)))
+        self.links.append(Link(name, mass, body, ((collision or body),) if collide else (), (body,)))
 
     def joint(self, name, parent, child, origin, axis=Z, limits=None) -> None:
         self.joints.append(JointSpec(name, parent, child, origin, axis, limits))
@@ -273,7 +275,15 @@ def build_robot(spec: HumanoidSpec) -> Robot:
     b = _Builder(spec, _roles(spec))
     leg, torso = spec.leg, spec.torso
     pelvis = Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, leg.hip_z), (0.0, 0.0, -0.5 * leg.hip_z))
-    b.link("pelvis", "pelvis", pelvis, collide=True)
+    # The pelvis collides only from w/√2 above the hip points (w the leg width): a thigh's top
+    # corners are w/√2 from its hip point, and rise up to there under any hip rotation (pitch and
+    # roll together: Mini-Hubo's stairs reach -1.3 and 0.35 rad). The hip yaw and roll links do not
+    # collide; the pelvis's inertia and visual keep the whole box.
+    top = leg.hip_z - leg.width / math.sqrt(2.0)
+    if not top > 0.0:
+        raise ValueError(f"humanoid {spec.name}: hip_z must exceed the leg width / sqrt(2)")
+    b.link("pelvis", "pelvis", pelvis, collide=True,
+           collision=Box((torso.pelvis_depth, 2 * leg.hip_y + leg.width, top), (0.0, 0.0, -0.5 * top)))
     for prefix, side, sign in SIDES:
         _leg(b, prefix, side, sign)
     waist = _limits(torso.limits, "WST", 1.0, Z, f"humanoid {spec.name}")

@@ -1,13 +1,11 @@
 """The vectorized preview planner reproduces the per-sample loop it replaced (``preview_reference.py``).
 
-The walks are the walking script's own 20-step defaults for each robot (``scripts/walk.py``
-``walk_params`` and ``fit_com_height``, as ``build()`` resolves them): the CoM of the whole
-plan stays within 1e-9 m of the plan made with the reference gains and loop.
+The walks are the walking script's own 20-step defaults for each robot (``scripts/walk.py``'s
+``build()`` resolves them with ``conductor_algorithms.walk_setup.plan_for``): the CoM of the
+whole plan stays within 1e-9 m of the plan made with the reference gains and loop.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,26 +13,24 @@ from preview_reference import reference_gains, reference_plan
 from scipy.linalg import solve_discrete_are
 
 from conductor.runtime import load_platform
-from conductor.script import load_script
 from conductor.world import Terrain
 from conductor_algorithms import preview
 from conductor_algorithms.lti import run_recursion, solve_dare
 from conductor_algorithms.preview import PreviewParams, preview_gains, preview_plan
 from conductor_algorithms.walk_params import WalkingRobot
 from conductor_algorithms.walk_plan import plan_walk
+from conductor_algorithms.walk_setup import WalkSettings, plan_for
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "walk.py"
 #: Largest CoM difference to the reference plan [m].
 COM_TOLERANCE = 1e-9
 
 
 def _script_walk(platform_name: str, planner: str):
     """The walking script's default 20-step walk for the platform, its robot and the flat ground."""
-    module = load_script(SCRIPT)
     platform = load_platform(platform_name)
-    params = module.walk_params(module.Params(steps=20, planner=planner), platform, ramp_time=0.5)
-    robot = WalkingRobot.from_platform(platform, tuple(module.com_offset(platform)), platform.control_rate)
-    return module.fit_com_height(params, robot, platform, Terrain()), robot
+    walk, offset = plan_for(WalkSettings(steps=20, planner=planner), platform, Terrain(), platform.control_rate,
+                            ramp_time=0.5)
+    return walk, WalkingRobot.from_platform(platform, offset, platform.control_rate)
 
 
 @pytest.mark.parametrize("platform_name", ["mini_hubo", "drc_hubo"])

@@ -15,8 +15,8 @@
       <geometry><box size="0.18 0.277 0.1675"/></geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.08375" rpy="0 0 0"/>
-      <geometry><box size="0.18 0.277 0.1675"/></geometry>
+      <origin xyz="0.0 0.0 -0.04839466094067263" rpy="0 0 0"/>
+      <geometry><box size="0.18 0.277 0.09678932188134526"/></geometry>
     </collision>
   </link>
   <joint name="LHY" type="revolute">
