@@ -144,6 +144,8 @@ class Run:
         assert "result" in self._outcome, self._outcome
         gc.collect()
         with socket.socket() as s:  # the robot's listener is gone: its session was closed
+            # SO_REUSEADDR: connections the robot closed may linger in TIME_WAIT; a listener still refuses the bind
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             s.bind(("127.0.0.1", self.port))
         return self._outcome["result"], pd.read_parquet(self.out / "log")
 
