@@ -37,6 +37,8 @@ WALK = ROOT / "scripts" / "walk.py"
 CONDUCTOR = str(Path(sys.executable).with_name("conductor"))
 #: A short walk: the figures compared, not the distance.
 SHORT = ["record.rerun=false", "script.steps=4"]
+#: The servers' command timeout where no loss is tested: a loaded machine stalls a lockstep tick 0.25 s [s].
+PATIENT = 10.0
 #: Wall-clock bound of one process [s].
 WAIT = 300.0
 
@@ -94,7 +96,7 @@ def test_a_server_refuses_to_serve_a_remote_driver_and_non_loopback_endpoints():
 def test_a_lockstep_split_walk_gives_the_single_process_figures(tmp_path):
     single = run(load_config(CONFIG, SHORT), WALK, tmp_path / "single").summary["script"]
     port = free_port()
-    server = serve(tmp_path / "driver", port)
+    server = serve(tmp_path / "driver", port, "--command-timeout", str(PATIENT))
     try:
         result = run(load_config(CONFIG, [*SHORT, *remote(port)]), WALK, tmp_path / "controller")
         assert server.wait(WAIT) == 0, server.stderr.read()
@@ -114,8 +116,8 @@ def test_a_lockstep_split_walk_gives_the_single_process_figures(tmp_path):
 
 @pytest.mark.slow
 def test_a_controller_killed_mid_walk_leaves_the_robot_held_upright_then_limp_as_configured(tmp_path):
-    port, hold = free_port(), 1.0
-    server = serve(tmp_path / "driver", port, "--command-timeout", "0.25", "--torque-off-after", str(hold))
+    port, hold, timeout = free_port(), 1.0, 1.0
+    server = serve(tmp_path / "driver", port, "--command-timeout", str(timeout), "--torque-off-after", str(hold))
     controller = subprocess.Popen(
         [CONDUCTOR, "run", str(CONFIG), str(WALK), "--out", str(tmp_path / "controller"),
          *(a for s in ["record.rerun=false", "script.steps=10", *remote(port)] for a in ("--set", s))],
@@ -131,7 +133,7 @@ def test_a_controller_killed_mid_walk_leaves_the_robot_held_upright_then_limp_as
                 break
         controller.send_signal(signal.SIGKILL)
         controller.wait(WAIT)
-        time.sleep(hold + 1.0)  # the server holds, then makes the robot limp
+        time.sleep(timeout + hold + 1.0)  # the server notices, holds, then makes the robot limp
         server.send_signal(signal.SIGTERM)
         assert server.wait(WAIT) == 1, server.stderr.read()
     finally:
@@ -144,11 +146,46 @@ def test_a_controller_killed_mid_walk_leaves_the_robot_held_upright_then_limp_as
     log = pd.read_parquet(tmp_path / "driver" / "log")
     commanded, held = log[log["serve.latched"] == 0], log[log["serve.latched"] == 1]
     assert commanded["time"].max() >= 3.0, "killed before the walk began"
-    # latched once the controller was silent 0.25 s (plus what a loaded machine delays the server by)
-    assert 0.25 <= held["serve.command_age"].iloc[0] < 0.25 + 2.0
+    # latched once the controller was silent for the timeout (plus what a loaded machine delays the server by)
+    assert timeout <= held["serve.command_age"].iloc[0] < timeout + 2.0
     # the hold ticked on the server's own clock: 200 per second nominal, a tenth of that on a loaded machine
     assert len(held) >= 0.1 * hold / 0.005 and held["time"].iloc[-1] > commanded["time"].max()
     assert (log["serve.latched"] == 2).any()  # then torque off, as configured
     assert np.all(np.diff(log["serve.latched"].to_numpy()) >= 0)  # never re-armed
     assert tilt_deg(pd.concat([commanded, held])).max() < 5.0
     assert held["truth.base.z"].min() > 0.9 * mini_hubo.PLATFORM.home_base_height
+
+
+LAGGING = """
+import time
+from conductor.algorithm import Algorithm
+
+class Lag(Algorithm):
+    name = "lag"
+    def step(self, state):
+        if abs(state["time"] - 1.0) < 1e-9:  # one tick 1 s in takes 3 s of wall time
+            time.sleep(3.0)
+
+def build(ctx):
+    ctx.add("noop")
+    ctx.add(Lag(ctx.platform))
+    ctx.duration = 2.0
+"""
+
+
+def test_a_controller_that_lags_past_the_command_timeout_finds_the_robot_held(tmp_path):
+    port, script = free_port(), tmp_path / "lagging.py"
+    script.write_text(LAGGING)
+    server = serve(tmp_path / "driver", port, "--command-timeout", "1.0")
+    try:
+        result = run(load_config(CONFIG, ["record.rerun=false", "safety.ramp_time=0.2", *remote(port)]), script,
+                     tmp_path / "controller")
+        assert server.wait(WAIT) == 1, server.stderr.read()
+    finally:
+        server.kill()
+    assert result.outcome == "driver_fault" and "latched (watchdog): no command from the controller" in result.message
+    far = summary(tmp_path / "driver")
+    assert far["outcome"] == "controller_lost" and far["latch"]["mode"] == "hold"
+    assert far["latch"]["after_tick"] <= 199  # at the latest after t = 0.995 s: the tick at 1.0 s lagged
+    log = pd.read_parquet(tmp_path / "driver" / "log")
+    assert (log["serve.latched"] == 1).any() and tilt_deg(log).max() < 2.0
