@@ -9,6 +9,7 @@ metres, x forward, z up. The disturbances are in :mod:`conductor.disturbances`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -17,6 +18,11 @@ from typing import Literal
 import numpy as np
 
 from conductor.disturbances import Actuators, Payload, Push, RandomPushes
+from conductor.obstacle_field import ObstacleField
+from conductor.props import HeldPeg
+
+#: Colour of terrain solids (stairs, slopes, boxes without a colour), red, green, blue [0, 1].
+TERRAIN_COLOR = (0.55, 0.45, 0.35)
 
 
 @dataclass
@@ -29,6 +35,8 @@ class Box:
         length: size along x [m].
         width: size along y [m].
         height: size along z; the top is at this height [m].
+        color: red, green, blue in [0, 1] as the simulators draw it; empty: the terrain's colour
+            (:data:`TERRAIN_COLOR`).
     """
 
     x: float = field(default=0.3, metadata={"min": -100.0, "max": 100.0})
@@ -36,6 +44,16 @@ class Box:
     length: float = field(default=0.05, metadata={"min": 0.001, "max": 10.0})
     width: float = field(default=0.3, metadata={"min": 0.001, "max": 10.0})
     height: float = field(default=0.02, metadata={"min": 0.001, "max": 2.0})
+    color: list[float] = field(default_factory=list, metadata={"min": 0.0, "max": 1.0})
+
+    def __post_init__(self) -> None:
+        if self.color and len(self.color) != 3:
+            raise ValueError(f"color: expected [red, green, blue], got {self.color}")
+
+    @property
+    def rgb(self) -> tuple[float, float, float]:
+        """The colour the simulators draw [0, 1]: :attr:`color`, else :data:`TERRAIN_COLOR`."""
+        return tuple(self.color) if self.color else TERRAIN_COLOR
 
 
 @dataclass
@@ -134,22 +152,24 @@ class Terrain:
     """Ground shape.
 
     Attributes:
-        kind: ``flat``, ``stairs``, ``boxes``, ``slope`` or ``rough``.
+        kind: ``flat``, ``stairs``, ``boxes``, ``field``, ``slope`` or ``rough``.
         friction: Coulomb friction coefficient of every surface.
         stairs: staircase geometry when ``kind == "stairs"``.
         boxes: obstacles when ``kind == "boxes"`` (a plate under one foot, a bar, a cinder block).
         slope_deg: inclination about y (uphill along +x) when ``kind == "slope"`` [deg].
         slope_start_x: where the incline begins [m].
         rough: the random ground when ``kind == "rough"``.
+        field: the seeded obstacle field when ``kind == "field"`` (:mod:`conductor.obstacle_field`).
     """
 
-    kind: Literal["flat", "stairs", "boxes", "slope", "rough"] = "flat"
+    kind: Literal["flat", "stairs", "boxes", "field", "slope", "rough"] = "flat"
     friction: float = field(default=1.0, metadata={"min": 0.0, "max": 5.0})
     stairs: Stairs = field(default_factory=Stairs)
     boxes: list[Box] = field(default_factory=list)
     slope_deg: float = field(default=5.0, metadata={"min": -30.0, "max": 30.0})
     slope_start_x: float = field(default=0.3, metadata={"min": -100.0, "max": 100.0})
     rough: Rough = field(default_factory=Rough)
+    field: ObstacleField = dataclasses.field(default_factory=ObstacleField)  # last: it shadows field() below it
 
     def obstacles(self) -> list[Box]:
         """Every box in the world (stairs and rough tiles included), for simulators and planners."""
@@ -157,6 +177,9 @@ class Terrain:
             return self.stairs.boxes()
         if self.kind == "boxes":
             return list(self.boxes)
+        if self.kind == "field":
+            color = list(self.field.color)
+            return [Box(x, y, length, width, height, color) for x, y, length, width, height in self.field.layout()]
         if self.kind == "rough":
             return self.rough.boxes()
         return []
@@ -188,6 +211,7 @@ class World:
             (the platforms' geoms do not overlap in the home pose; every walk of docs/walking.md
             passes with it). ``false`` reproduces figures measured before 2026-12-17.
         actuators: ideal or realistic joint servos.
+        peg: a peg held in a hand (:mod:`conductor.props`), or none.
     """
 
     terrain: Terrain = field(default_factory=Terrain)
@@ -197,6 +221,7 @@ class World:
     payloads: list[Payload] = field(default_factory=list)
     self_collision: bool = True
     actuators: Actuators = field(default_factory=Actuators)
+    peg: HeldPeg | None = None
 
     def push_schedule(self) -> list[Push]:
         """Every push of the run, the listed and the random ones, in time order."""

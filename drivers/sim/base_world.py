@@ -7,17 +7,16 @@ import math
 
 import numpy as np
 
-from conductor.platform import Foot, Platform, Sensor, SensorKind
+from conductor.platform import CameraIntrinsics, Foot, Platform, Sensor, SensorKind
 from conductor.world import World
 from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.gains import JointGains, PdController, check_stable
 from conductor_drivers.sim.pushes import PushPlayer
+from conductor_drivers.sim.spawn import highest_ground_under_soles
 
 #: Accepted physics rates [Hz]; the default gains are stable down to the minimum.
 MIN_PHYSICS_RATE = 200.0
 MAX_PHYSICS_RATE = 20000.0
-#: Vertical field of view of every head camera [deg].
-CAMERA_FOVY = 60.0
 
 
 class SimWorld(abc.ABC):
@@ -58,12 +57,16 @@ class SimWorld(abc.ABC):
         the pelvis is ``home_base_height`` above that point along the ground
         normal, so on a slope the robot starts perpendicular to the incline.
         Where the ground differs under the two soles (a plate under one foot), the
-        higher carries the robot and the other foot hangs above the lower ground.
+        higher carries the robot and the other foot hangs above the lower ground; on
+        ``boxes`` terrain that is the highest box anywhere under either sole
+        (:func:`~conductor_drivers.sim.spawn.highest_ground_under_soles`: a plate under the toes).
         """
         terrain = self.world.terrain
         hip_y = self.platform.legs.hip_y
         ground = max(terrain.height_at(0.0, 0.0), terrain.height_at(0.0, hip_y), terrain.height_at(0.0, -hip_y))
         on_slope = terrain.kind == "slope" and ground > 0.0
+        if terrain.kind == "boxes":
+            ground = highest_ground_under_soles(terrain, self.platform)
         pitch = -math.radians(terrain.slope_deg) if on_slope else 0.0
         height = self.platform.home_base_height
         position = np.array([height * math.sin(pitch), 0.0, ground + height * math.cos(pitch)])
@@ -104,6 +107,11 @@ class SimWorld(abc.ABC):
             if sensor.kind == "ft" and foot.ft_sensor == sensor.name and foot.link == sensor.link:
                 return np.array([0.0, 0.0, foot.ft_height])
         return np.zeros(3)
+
+    def camera(self, name: str) -> tuple[Sensor, CameraIntrinsics]:
+        """The camera sensor ``name`` and its declared intrinsics (both simulators render from them)."""
+        sensor = self.sensor(name, "camera")
+        return sensor, sensor.camera
 
     def sensor(self, name: str, kind: SensorKind) -> Sensor:
         """The platform sensor ``name`` of ``kind``; ``KeyError`` names the platform otherwise."""

@@ -25,6 +25,7 @@ from conductor.world import World
 from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.base_world import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, SimWorld
 from conductor_drivers.sim.gains import JointGains
+from conductor_drivers.sim.props import peg_variables
 from conductor_drivers.sim.sensor_models import SensorModels, SensorPipeline
 
 #: Ground-truth variables every simulator driver fills, and their units.
@@ -64,8 +65,6 @@ class SimOptions:
         kp_scale: factor on the stiffness of the default joint gains
             (:func:`~conductor_drivers.sim.gains.default_gains`).
         kd_scale: factor on the damping of the default joint gains.
-        camera_width: width of :meth:`SimDriver.camera_image` images [px].
-        camera_height: height of :meth:`SimDriver.camera_image` images [px].
         sensors: noise, bias, quantisation and latency of the encoders, F/T and IMU
             (:mod:`~conductor_drivers.sim.sensor_models`; ideal by default).
     """
@@ -73,8 +72,6 @@ class SimOptions:
     physics_rate: float = field(default=1000.0, metadata={"min": MIN_PHYSICS_RATE, "max": MAX_PHYSICS_RATE})
     kp_scale: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
     kd_scale: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
-    camera_width: int = field(default=160, metadata={"min": 16, "max": 1280})
-    camera_height: int = field(default=120, metadata={"min": 16, "max": 960})
     sensors: SensorModels = field(default_factory=SensorModels)
 
 
@@ -104,12 +101,12 @@ class SimDriver(Driver[SimOptionsT]):
         self._wall_time = 0.0  # wall time spent stepping [s]
 
     def extra_variables(self) -> list[Variable]:
-        """The ``truth.*`` variables (units: m, rad, N)."""
-        return list(TRUTH_VARIABLES)
+        """The ``truth.*`` variables (units: m, rad, N), with the peg's when the world holds one."""
+        return list(TRUTH_VARIABLES) + peg_variables(self.context.world)
 
     def provides(self) -> list[str]:
         """Joint, F/T, IMU patterns and the ``truth.*`` variables."""
-        return super().provides() + [v.name for v in TRUTH_VARIABLES]
+        return super().provides() + [v.name for v in self.extra_variables()]
 
     def _configure(self) -> None:
         """Build the simulated robot standing in the configured terrain; nothing moves."""
@@ -151,6 +148,8 @@ class SimDriver(Driver[SimOptionsT]):
         )
         for variable, value in zip(TRUTH_VARIABLES, values):
             state[variable.name] = value
+        if self.context.world is not None and self.context.world.peg is not None:
+            state.assign("truth.peg.tip.[xyz]", world.peg_tip())
 
     def _send_targets(self, cmd: np.ndarray) -> None:
         """PD targets, then one control period of physics."""
@@ -183,10 +182,10 @@ class SimDriver(Driver[SimOptionsT]):
         self._sim_time = self.world.time
 
     def camera_image(self, sensor: str) -> np.ndarray | None:
-        """The head camera image at the configured size (RGB, H×W×3 uint8)."""
+        """Camera ``sensor``'s image at its declared size (RGB, H×W×3 uint8)."""
         self.require("camera_image()", Phase.CONFIGURED, Phase.ACTIVE, Phase.LATCHED)
         try:
-            return self.world.camera_image(sensor, self.options.camera_width, self.options.camera_height)
+            return self.world.camera_image(sensor)
         except (KeyError, ValueError, RuntimeError) as exc:
             raise DriverError.setup(f"{self.name} camera {sensor!r}", str(exc),
                                     hint="MUJOCO_GL=egl (headless) and the platform's camera sensors") from exc
