@@ -54,12 +54,16 @@ class LoopResult:
         sim_time: run time reached [s].
         reason: ``"duration"``, ``"done"``, ``"max_duration"`` or ``"stop"`` (a stop request).
         rephased: wall-clock ticks that started over a period late and shifted the schedule.
+        wall_time: wall time from the first tick's start to the loop's end [s].
+        cpu_time: CPU time of the process (every thread: the recorder's too) over the same span [s].
     """
 
     ticks: int
     sim_time: float
     reason: str
     rephased: int = 0
+    wall_time: float = 0.0
+    cpu_time: float = 0.0
 
 
 class Progress:
@@ -112,6 +116,7 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
     reason = "duration" if duration is not None and duration <= max_duration else "max_duration"
     if stop.code:  # requested while the driver was starting: run no tick
         n_ticks, reason = 0, "stop"
+    started, cpu_started = time.perf_counter(), time.process_time()
     while tick < n_ticks:
         timer.begin(clock.wait(tick))
         state["time"] = tick * period
@@ -139,4 +144,5 @@ def run_loop(driver: Driver, algorithms: Sequence[Algorithm], safety: Safety, re
             reason = "done"
             break
     bar.update(tick * period, force=True)
-    return LoopResult(ticks=tick, sim_time=tick * period, reason=reason, rephased=clock.rephased)
+    return LoopResult(ticks=tick, sim_time=tick * period, reason=reason, rephased=clock.rephased,
+                      wall_time=time.perf_counter() - started, cpu_time=time.process_time() - cpu_started)

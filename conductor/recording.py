@@ -8,7 +8,10 @@ the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
 flushes those too. Files are written by a background thread, so a flush costs
 the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
 The same rows go to rerun as scalar series under ``state/<variable path>`` on
-the ``sim_time`` timeline.
+the ``sim_time`` timeline, at most every :data:`RERUN_SEND_INTERVAL` of wall time:
+flushes that come sooner (a lockstep run faster than real time) are sent together,
+since rerun's cost is mostly per entity and call, not per row. The writer thread
+holds the GIL for most of that work, so every millisecond it saves is the loop's.
 
 When writing fails (disk full, a file size limit), the first failure is kept
 as :attr:`Recorder.failure` and the next :meth:`Recorder.record` raises it, so
@@ -38,6 +41,7 @@ import os
 import queue
 import resource
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -59,6 +63,11 @@ ColumnLogger = Callable[[np.ndarray, Sequence[rr.TimeColumn], rr.RecordingStream
 HEADROOM = 3
 #: A rerun flush that takes longer than this [s] counts as a failed recording.
 RERUN_FLUSH_TIMEOUT = 5.0
+#: Least wall time between two sends of rows to rerun [s]; flushes in between are sent together.
+RERUN_SEND_INTERVAL = 0.25
+#: Rerun's description of a scalar series column (what ``rr.Scalars.columns`` sends).
+SCALARS = {b"rerun:kind": b"data", b"rerun:archetype": b"rerun.archetypes.Scalars",
+           b"rerun:component": b"Scalars:scalars", b"rerun:component_type": b"rerun.components.Scalar"}
 
 
 def entity_path(variable: str) -> str:
@@ -68,6 +77,15 @@ def entity_path(variable: str) -> str:
 
 def _error_text(code: int | None) -> str:
     return f"{os.strerror(code)} (errno {code} {errno.errorcode.get(code, '?')})" if code else "unknown error"
+
+
+def _rerun_schema(names: Sequence[str]) -> pa.Schema:
+    """Arrow schema of the rerun record batch: the ``sim_time`` index, then one scalar series per variable."""
+    index = pa.field("sim_time", pa.duration("ns"),
+                     metadata={b"rerun:kind": b"index", b"rerun:index_name": b"sim_time"})
+    series = [pa.field(f"{entity_path(n)}:Scalars:scalars", pa.list_(pa.float64()),
+                       metadata={**SCALARS, b"rerun:entity_path": entity_path(n).encode()}) for n in names]
+    return pa.schema([index, *series])
 
 
 def _abandon(stream: rr.RecordingStream) -> None:
@@ -90,6 +108,9 @@ class Recorder:
         rows_written: rows in the log (Parquet when enabled, else rerun).
         last_tick: the latest tick recorded (-1 before the first).
         failure: the first write failure, or None.
+        close_seconds: wall time :meth:`close` took: the writer's backlog, the last part and the
+            ``.rrd`` footer [s].
+        close_cpu_seconds: CPU time of the process (every thread) during :meth:`close` [s].
     """
 
     def __init__(self, schema: Schema, out_dir: Path, config: RecordConfig, period: float,
@@ -105,6 +126,8 @@ class Recorder:
         self.rows_written = 0
         self.last_tick = -1
         self.failure: RecordError | None = None
+        self.close_seconds = 0.0
+        self.close_cpu_seconds = 0.0
         self._largest_flush = 0
         self.log_dir = self.out_dir / "log"
         self.rrd_path = self.out_dir / "run.rrd"
@@ -113,17 +136,19 @@ class Recorder:
         if config.parquet:
             self.log_dir.mkdir(parents=True, exist_ok=True)
         self.rec: rr.RecordingStream | None = None
-        self._rerun_columns: list[tuple[int, str]] = []
+        self._rerun_columns: list[int] = []
+        self._rerun_schema: pa.Schema | None = None
         self._points2d: list[tuple[str, int, int]] = []
         self._column_loggers: list[ColumnLogger] = []
+        self._unsent: list[np.ndarray] = []  # flushed blocks not yet sent to rerun
+        self._next_send = 0.0  # perf_counter time of the next send to rerun
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
             self.rec.save(str(self.rrd_path))
-            self._rerun_columns = [
-                (i, entity_path(n)) for i, n in enumerate(schema.names)
-                if any(fnmatch.fnmatchcase(n, p) for p in config.include)
-            ]
+            self._rerun_columns = [i for i, n in enumerate(schema.names)
+                                   if any(fnmatch.fnmatchcase(n, p) for p in config.include)]
+            self._rerun_schema = _rerun_schema([schema.names[i] for i in self._rerun_columns])
         self._queue: queue.Queue = queue.Queue()
         self._writer = threading.Thread(target=self._write_loop, name="conductor-recorder", daemon=True)
         self._writer.start()
@@ -181,11 +206,15 @@ class Recorder:
 
     def _write_loop(self) -> None:
         while (item := self._queue.get()) is not None:
-            try:
-                self._write(*item)
-            except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
-                self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
-                                       file=str(self.out_dir)))
+            self._guarded(self._write, *item)
+        self._guarded(self._send_unsent)  # closing: what waited for the next send goes now
+
+    def _guarded(self, step: Callable[..., None], *args: np.ndarray) -> None:
+        try:
+            step(*args)
+        except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
+            self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
+                                   file=str(self.out_dir)))
 
     def _write(self, rows: np.ndarray, ticks: np.ndarray) -> None:
         self._check_space(rows.nbytes)
@@ -193,10 +222,22 @@ class Recorder:
         if self._parquet:
             written, parts_bytes = self._write_part(rows, ticks)
         if self.rec is not None:
-            sent = self._send_rerun(rows)
-            written = written if self.config.parquet else sent
+            self._unsent.append(rows)
+            if time.perf_counter() >= self._next_send:
+                self._send_unsent()
         self._largest_flush = max(self._largest_flush, parts_bytes + self._rrd_size() - rrd_before)
         self.rows_written += written
+
+    def _send_unsent(self) -> None:
+        """Send the blocks waiting for rerun as one (rows count as written here when Parquet is off)."""
+        if self.rec is None or not self._unsent:
+            return
+        rows = self._unsent[0] if len(self._unsent) == 1 else np.concatenate(self._unsent)
+        self._unsent = []
+        self._next_send = time.perf_counter() + RERUN_SEND_INTERVAL
+        sent = self._send_rerun(rows)
+        if not self.config.parquet:
+            self.rows_written += sent
 
     def _check_space(self, estimate: int) -> None:
         """Fail (but still write this flush) when less than :data:`HEADROOM` flushes fit on the disk."""
@@ -212,9 +253,10 @@ class Recorder:
         """Write one part; (rows, bytes) written."""
         path = self.log_dir / f"part-{self._parts:05d}.parquet"
         partial = self.log_dir / f".part-{self._parts:05d}.parquet.partial"  # hidden: readers skip it
-        arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
+        arrays = [pa.array(ticks), *map(pa.array, np.ascontiguousarray(rows.T))]  # one copy, then no copy per column
         try:
-            pq.write_table(pa.Table.from_arrays(arrays, schema=self._arrow_schema), partial)
+            # no dictionary pages: float columns rarely repeat, and trying costs a quarter of the write
+            pq.write_table(pa.Table.from_arrays(arrays, schema=self._arrow_schema), partial, use_dictionary=False)
             partial.replace(path)
         except OSError as exc:
             partial.unlink(missing_ok=True)
@@ -225,11 +267,19 @@ class Recorder:
         return len(rows), path.stat().st_size
 
     def _send_rerun(self, rows: np.ndarray) -> int:
-        """Send one flush's rows to rerun and flush the file; rows sent."""
+        """Send rows to rerun and flush the file; rows sent.
+
+        The scalar series go as one Arrow record batch, one column per entity, which rerun splits into
+        one chunk per entity: what ``rr.send_columns`` of ``rr.Scalars`` per variable sends, in one call.
+        """
         times = rows[:, self.schema.index("time")]
         index = [rr.TimeColumn("sim_time", duration=times)]
-        for i, path in self._rerun_columns:
-            rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]), recording=self.rec)
+        if self._rerun_columns:
+            offsets = pa.array(np.arange(len(rows) + 1, dtype=np.int32))  # one scalar per row
+            series = [pa.ListArray.from_arrays(offsets, column)
+                      for column in np.ascontiguousarray(rows[:, self._rerun_columns].T)]
+            batch = pa.RecordBatch.from_arrays([index[0].as_arrow_array(), *series], schema=self._rerun_schema)
+            rr.send_record_batch(batch, recording=self.rec)
         for entity, ix, iy in self._points2d:
             points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
             rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
@@ -271,6 +321,7 @@ class Recorder:
 
         Never raises: a failure is left in :attr:`failure` for the caller to report.
         """
+        start, cpu_start = time.perf_counter(), time.process_time()
         if self._writer.is_alive():
             self.flush()
             self._queue.put(None)
@@ -278,3 +329,5 @@ class Recorder:
         if self.rec is not None and self._flush_rerun():
             self.rec.disconnect()  # writes the footer: the flush just proved the file writer alive
         self.rec = None
+        self.close_seconds += time.perf_counter() - start
+        self.close_cpu_seconds += time.process_time() - cpu_start
