@@ -98,6 +98,7 @@ class TickTimer:
         self.lateness: list[float] = []
         self.work: list[float] = []
         self.stage_times: dict[str, list[float]] = {s: [] for s in self.stages}
+        self._published = [(s, f"loop.stage.{s}", self.stage_times[s]) for s in self.stages]  # named once
         self._tick_start: float | None = None
         self._mark = 0.0
         self._current: dict[str, float] = {}
@@ -121,10 +122,10 @@ class TickTimer:
         """Close the tick and publish its figures into ``loop.*`` variables."""
         work = time.perf_counter() - self._tick_start
         self.work.append(work)
-        for s in self.stages:
+        for s, variable, times in self._published:
             v = self._current.get(s, 0.0)
-            self.stage_times[s].append(v)
-            state[f"loop.stage.{s}"] = v
+            times.append(v)
+            state[variable] = v
         state["loop.period"] = self.periods[-1] if self.periods else np.nan
         state["loop.lateness"] = self.lateness[-1]
         state["loop.overrun"] = float(work > self.period)

@@ -32,7 +32,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede th
 import mujoco
 import numpy as np
 
-from conductor.platform import Platform, Sensor
+from conductor.platform import Platform, Sensor, SensorKind
 from conductor.rotations import rpy_from_quat
 from conductor.world import World
 from conductor_drivers.sim.base_world import CAMERA_FOVY, SimWorld, center_of_pressure
@@ -179,6 +179,7 @@ class MujocoWorld(SimWorld):
         self._dadr = m.jnt_dofadr[joint_ids]
         self._root = m.body(self.platform.base_link).id
         self._sensor_adr = {m.sensor(i).name: (m.sensor_adr[i], m.sensor_dim[i]) for i in range(m.nsensor)}
+        self._reading_slices: dict[tuple[str, str], list[slice]] = {}
         # Bodies of each foot: the subtree of the body carrying the foot's F/T site.
         self._foot_of_body = np.full(m.nbody, -1)
         for k, foot in enumerate(self.feet):
@@ -216,40 +217,50 @@ class MujocoWorld(SimWorld):
         d = self.data
         return d.qpos[self._qadr].copy(), d.qvel[self._dadr].copy(), d.actuator_force.copy()
 
-    def _reading(self, name: str) -> np.ndarray:
-        adr, dim = self._sensor_adr[name]
-        return self.data.sensordata[adr : adr + dim]
+    def _readings(self, sensor: str, kind: SensorKind, suffixes: tuple[str, ...]) -> list[slice]:
+        """Where ``sensor``'s readings sit in ``sensordata`` (checked and found once, then cached)."""
+        key = (sensor, kind)
+        found = self._reading_slices.get(key)
+        if found is None:
+            self.sensor(sensor, kind)
+            spans = [self._sensor_adr[f"{sensor}_{s}"] for s in suffixes]
+            found = self._reading_slices[key] = [slice(adr, adr + dim) for adr, dim in spans]
+        return found
 
     def wrench(self, sensor: str) -> np.ndarray:
         """Ground-reaction wrench (fx, fy, fz, mx, my, mz) at F/T ``sensor``, in its frame."""
-        self.sensor(sensor, "ft")
+        force, torque = self._readings(sensor, "ft", ("force", "torque"))
+        data = self.data.sensordata
         # MuJoCo reports what the child exerts on the parent; the foot side feels the opposite.
-        return -np.concatenate([self._reading(f"{sensor}_force"), self._reading(f"{sensor}_torque")])
+        return -np.concatenate([data[force], data[torque]])
 
     def imu(self, sensor: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(quaternion w,x,y,z, body angular rate [rad/s], body proper acceleration [m/s²])."""
-        self.sensor(sensor, "imu")
-        return tuple(self._reading(f"{sensor}_{s}").copy() for s in ("quat", "gyro", "acc"))
+        data = self.data.sensordata
+        return tuple(data[span].copy() for span in self._readings(sensor, "imu", ("quat", "gyro", "acc")))
 
     def truth(self) -> Truth:
-        """Base pose, CoM, contact ZMP and per-foot contact force of the current step."""
+        """Base pose, CoM, contact ZMP and per-foot contact force of the current step.
+
+        The contacts are read from MuJoCo's contact arrays at once (a ``d.contact[i]`` struct per
+        contact cost more than the physics); only the force of a robot-terrain contact is computed.
+        """
         m, d = self.model, self.data
-        points, normals, vertical = [], [], np.zeros(2)
-        force = np.zeros(6)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            body1, body2 = m.geom_bodyid[contact.geom[0]], m.geom_bodyid[contact.geom[1]]
-            if (body1 == 0) == (body2 == 0):
-                continue  # not a robot-terrain contact
-            mujoco.mj_contactForce(m, d, i, force)
-            # The normal points from geom 1 to geom 2; the force pushes geom 2 along it.
-            on_robot = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if body1 == 0 else -1.0)
-            points.append(contact.pos.copy())
-            normals.append(force[0])
-            foot = self._foot_of_body[body2 if body1 == 0 else body1]
-            if foot >= 0:
-                vertical[foot] += on_robot[2]
-        zmp = center_of_pressure(np.reshape(points, (-1, 3)), np.asarray(normals))
+        contacts = d.contact
+        bodies = m.geom_bodyid[contacts.geom]  # (ncon, 2)
+        robot = np.flatnonzero((bodies[:, 0] == 0) != (bodies[:, 1] == 0))  # robot-terrain contacts only
+        bodies = bodies[robot]
+        forces = np.zeros((len(robot), 6))
+        for row, i in zip(forces, robot.tolist()):
+            mujoco.mj_contactForce(m, d, i, row)
+        # The normal points from geom 1 to geom 2; the force pushes geom 2 along it.
+        terrain_first = bodies[:, 0] == 0
+        frames_t = contacts.frame[robot].reshape(-1, 3, 3).transpose(0, 2, 1)
+        lift = (frames_t @ forces[:, :3, None])[:, 2, 0] * np.where(terrain_first, 1.0, -1.0)
+        foot = self._foot_of_body[np.where(terrain_first, bodies[:, 1], bodies[:, 0])]
+        vertical = np.zeros(2)
+        np.add.at(vertical, foot[foot >= 0], lift[foot >= 0])  # in contact order, as a loop would add
+        zmp = center_of_pressure(contacts.pos[robot], np.ascontiguousarray(forces[:, 0]))
         mujoco.mj_subtreeVel(m, d)
         return Truth(
             base_position=d.xpos[self._root].copy(),

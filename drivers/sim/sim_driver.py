@@ -20,7 +20,7 @@ import numpy as np
 from conductor.driver import Driver, DriverContext, Phase
 from conductor.errors import DriverError
 from conductor.platform import Platform
-from conductor.state import State, Variable
+from conductor.state import Schema, State, Variable
 from conductor.world import World
 from conductor_drivers.sim.actuators import actuator_gains
 from conductor_drivers.sim.base_world import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, SimWorld
@@ -102,6 +102,10 @@ class SimDriver(Driver[SimOptionsT]):
         self.world: SimWorld | None = None
         self._sim_time = 0.0  # simulated time stepped by write() [s]
         self._wall_time = 0.0  # wall time spent stepping [s]
+        self._ft_patterns = [(s.name, f"ft.{s.name}.*") for s in platform.sensors_of("ft")]
+        self._imu_patterns = [(s.name, f"imu.{s.name}.*") for s in platform.sensors_of("imu")]
+        self._truth_schema: Schema | None = None  # the schema _truth_index was resolved in
+        self._truth_index = np.empty(0, dtype=np.intp)
 
     def extra_variables(self) -> list[Variable]:
         """The ``truth.*`` variables (units: m, rad, N)."""
@@ -138,10 +142,10 @@ class SimDriver(Driver[SimOptionsT]):
         state.assign("joint.*.pos", q)
         state.assign("joint.*.vel", v)
         state.assign("joint.*.tau", tau)
-        for sensor in self.platform.sensors_of("ft"):
-            state.assign(f"ft.{sensor.name}.*", sensors.wrench(sensor.name, world.wrench(sensor.name)))
-        for sensor in self.platform.sensors_of("imu"):
-            state.assign(f"imu.{sensor.name}.*", sensors.imu(sensor.name, *world.imu(sensor.name)))
+        for name, pattern in self._ft_patterns:
+            state.assign(pattern, sensors.wrench(name, world.wrench(name)))
+        for name, pattern in self._imu_patterns:
+            state.assign(pattern, sensors.imu(name, *world.imu(name)))
         truth = world.truth()
         values = np.concatenate(
             [truth.zmp, truth.base_position, truth.base_rpy, truth.com, np.asarray(truth.foot_contact),
@@ -149,8 +153,10 @@ class SimDriver(Driver[SimOptionsT]):
              rpy_from_matrix(truth.foot_rotations[0]), rpy_from_matrix(truth.foot_rotations[1]),
              truth.com_velocity, truth.angular_momentum, truth.push_force, [truth.push_impulse]]
         )
-        for variable, value in zip(TRUTH_VARIABLES, values):
-            state[variable.name] = value
+        if self._truth_schema is not state.schema:  # resolved once per run, not per tick and variable
+            self._truth_index = state.schema.resolve([v.name for v in TRUTH_VARIABLES])
+            self._truth_schema = state.schema
+        state.values[self._truth_index] = values
 
     def _send_targets(self, cmd: np.ndarray) -> None:
         """PD targets, then one control period of physics."""
