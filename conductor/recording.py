@@ -191,6 +191,11 @@ class Recorder:
         if self.failure is not None:
             raise self.failure
 
+    @property
+    def pending(self) -> int:
+        """Flushes handed to the writer thread and not yet written (its queue depth)."""
+        return self._queue.qsize()
+
     def flush(self) -> None:
         """Hand the buffered rows to the writer thread (a new Parquet part, rerun columns)."""
         n = self._count

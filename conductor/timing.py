@@ -19,6 +19,7 @@ and ``summary.json`` say so.
 from __future__ import annotations
 
 import time
+from array import array
 from collections.abc import Sequence
 
 import numpy as np
@@ -89,15 +90,21 @@ def timing_variables(stages: Sequence[str]) -> list[Variable]:
 
 
 class TickTimer:
-    """Collects stage durations of the current tick and the run's statistics."""
+    """Collects stage durations of the current tick and the run's statistics.
+
+    Every tick's figures are kept for the percentiles of :meth:`summary`, as C doubles
+    (``array("d")``: 8 B a value, a quarter of a list of floats): at 1 kHz with five stages
+    that is 64 KiB per second of run, the memory a long wall-clock run grows by
+    (``bench/soak.py``).
+    """
 
     def __init__(self, stages: Sequence[str], period: float):
         self.stages = list(stages)
         self.period = period
-        self.periods: list[float] = []
-        self.lateness: list[float] = []
-        self.work: list[float] = []
-        self.stage_times: dict[str, list[float]] = {s: [] for s in self.stages}
+        self.periods = array("d")
+        self.lateness = array("d")
+        self.work = array("d")
+        self.stage_times: dict[str, array] = {s: array("d") for s in self.stages}
         self._published = [(s, f"loop.stage.{s}", self.stage_times[s]) for s in self.stages]  # named once
         self._tick_start: float | None = None
         self._mark = 0.0
@@ -133,7 +140,7 @@ class TickTimer:
     def summary(self) -> dict:
         """Achieved rate, period/lateness percentiles [ms], overruns and per-stage means/p99 [ms]."""
 
-        def ms(values: list[float], q: float) -> float:
+        def ms(values: Sequence[float], q: float) -> float:
             return round(float(np.percentile(values, q)) * 1e3, 4) if values else float("nan")
 
         total = sum(self.periods)
