@@ -8,10 +8,7 @@ the unflushed rows, and :meth:`Recorder.close` — called on every exit path —
 flushes those too. Files are written by a background thread, so a flush costs
 the control loop one buffer copy, not the Parquet encoding. ``pandas.read_parquet(DIR / "log")`` reads the whole run.
 The same rows go to rerun as scalar series under ``state/<variable path>`` on
-the ``sim_time`` timeline, at most every :data:`RERUN_SEND_INTERVAL` of wall time:
-flushes that come sooner (a lockstep run faster than real time) are sent together,
-since rerun's cost is mostly per entity and call, not per row. The writer thread
-holds the GIL for most of that work, so every millisecond it saves is the loop's.
+the ``sim_time`` timeline.
 
 When writing fails (disk full, a file size limit), the first failure is kept
 as :attr:`Recorder.failure` and the next :meth:`Recorder.record` raises it, so
@@ -63,8 +60,6 @@ ColumnLogger = Callable[[np.ndarray, Sequence[rr.TimeColumn], rr.RecordingStream
 HEADROOM = 3
 #: A rerun flush that takes longer than this [s] counts as a failed recording.
 RERUN_FLUSH_TIMEOUT = 5.0
-#: Least wall time between two sends of rows to rerun [s]; flushes in between are sent together.
-RERUN_SEND_INTERVAL = 0.25
 #: Rerun's description of a scalar series column (what ``rr.Scalars.columns`` sends).
 SCALARS = {b"rerun:kind": b"data", b"rerun:archetype": b"rerun.archetypes.Scalars",
            b"rerun:component": b"Scalars:scalars", b"rerun:component_type": b"rerun.components.Scalar"}
@@ -140,8 +135,6 @@ class Recorder:
         self._rerun_schema: pa.Schema | None = None
         self._points2d: list[tuple[str, int, int]] = []
         self._column_loggers: list[ColumnLogger] = []
-        self._unsent: list[np.ndarray] = []  # flushed blocks not yet sent to rerun
-        self._next_send = 0.0  # perf_counter time of the next send to rerun
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
@@ -211,15 +204,11 @@ class Recorder:
 
     def _write_loop(self) -> None:
         while (item := self._queue.get()) is not None:
-            self._guarded(self._write, *item)
-        self._guarded(self._send_unsent)  # closing: what waited for the next send goes now
-
-    def _guarded(self, step: Callable[..., None], *args: np.ndarray) -> None:
-        try:
-            step(*args)
-        except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
-            self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
-                                   file=str(self.out_dir)))
+            try:
+                self._write(*item)
+            except BaseException as exc:  # a bug here must still stop the run, and close() must not hang
+                self._fail(RecordError(f"{self.out_dir}: recorder failed: {type(exc).__name__}: {exc}",
+                                       file=str(self.out_dir)))
 
     def _write(self, rows: np.ndarray, ticks: np.ndarray) -> None:
         self._check_space(rows.nbytes)
@@ -227,22 +216,10 @@ class Recorder:
         if self._parquet:
             written, parts_bytes = self._write_part(rows, ticks)
         if self.rec is not None:
-            self._unsent.append(rows)
-            if time.perf_counter() >= self._next_send:
-                self._send_unsent()
+            sent = self._send_rerun(rows)
+            written = written if self.config.parquet else sent
         self._largest_flush = max(self._largest_flush, parts_bytes + self._rrd_size() - rrd_before)
         self.rows_written += written
-
-    def _send_unsent(self) -> None:
-        """Send the blocks waiting for rerun as one (rows count as written here when Parquet is off)."""
-        if self.rec is None or not self._unsent:
-            return
-        rows = self._unsent[0] if len(self._unsent) == 1 else np.concatenate(self._unsent)
-        self._unsent = []
-        self._next_send = time.perf_counter() + RERUN_SEND_INTERVAL
-        sent = self._send_rerun(rows)
-        if not self.config.parquet:
-            self.rows_written += sent
 
     def _check_space(self, estimate: int) -> None:
         """Fail (but still write this flush) when less than :data:`HEADROOM` flushes fit on the disk."""
