@@ -42,6 +42,7 @@ import os
 import queue
 import resource
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -63,6 +64,9 @@ ColumnLogger = Callable[[np.ndarray, Sequence[rr.TimeColumn], rr.RecordingStream
 HEADROOM = 3
 #: A rerun flush that takes longer than this [s] counts as a failed recording.
 RERUN_FLUSH_TIMEOUT = 5.0
+#: Rerun's description of a scalar series column (what ``rr.Scalars.columns`` sends).
+SCALARS = {b"rerun:kind": b"data", b"rerun:archetype": b"rerun.archetypes.Scalars",
+           b"rerun:component": b"Scalars:scalars", b"rerun:component_type": b"rerun.components.Scalar"}
 
 
 def entity_path(variable: str) -> str:
@@ -72,6 +76,15 @@ def entity_path(variable: str) -> str:
 
 def _error_text(code: int | None) -> str:
     return f"{os.strerror(code)} (errno {code} {errno.errorcode.get(code, '?')})" if code else "unknown error"
+
+
+def _rerun_schema(names: Sequence[str]) -> pa.Schema:
+    """Arrow schema of the rerun record batch: the ``sim_time`` index, then one scalar series per variable."""
+    index = pa.field("sim_time", pa.duration("ns"),
+                     metadata={b"rerun:kind": b"index", b"rerun:index_name": b"sim_time"})
+    series = [pa.field(f"{entity_path(n)}:Scalars:scalars", pa.list_(pa.float64()),
+                       metadata={**SCALARS, b"rerun:entity_path": entity_path(n).encode()}) for n in names]
+    return pa.schema([index, *series])
 
 
 def _abandon(stream: rr.RecordingStream) -> None:
@@ -94,6 +107,9 @@ class Recorder:
         rows_written: rows in the log (Parquet when enabled, else rerun).
         last_tick: the latest tick recorded (-1 before the first).
         failure: the first write failure, or None.
+        close_seconds: wall time :meth:`close` took: the writer's backlog, the last part and the
+            ``.rrd`` footer [s].
+        close_cpu_seconds: CPU time of the process (every thread) during :meth:`close` [s].
     """
 
     def __init__(self, schema: Schema, out_dir: Path, config: RecordConfig, period: float,
@@ -109,6 +125,8 @@ class Recorder:
         self.rows_written = 0
         self.last_tick = -1
         self.failure: RecordError | None = None
+        self.close_seconds = 0.0
+        self.close_cpu_seconds = 0.0
         self._largest_flush = 0
         self.log_dir = self.out_dir / "log"
         self.rrd_path = self.out_dir / "run.rrd"
@@ -117,17 +135,17 @@ class Recorder:
         if config.parquet:
             self.log_dir.mkdir(parents=True, exist_ok=True)
         self.rec: rr.RecordingStream | None = None
-        self._rerun_columns: list[tuple[int, str]] = []
+        self._rerun_columns: list[int] = []
+        self._rerun_schema: pa.Schema | None = None
         self._points2d: list[tuple[str, int, int]] = []
         self._column_loggers: list[ColumnLogger] = []
         if config.rerun:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.rec = rr.RecordingStream(application)
             self.rec.save(str(self.rrd_path))
-            self._rerun_columns = [
-                (i, entity_path(n)) for i, n in enumerate(schema.names)
-                if any(fnmatch.fnmatchcase(n, p) for p in config.include)
-            ]
+            self._rerun_columns = [i for i, n in enumerate(schema.names)
+                                   if any(fnmatch.fnmatchcase(n, p) for p in config.include)]
+            self._rerun_schema = _rerun_schema([schema.names[i] for i in self._rerun_columns])
         self._queue: queue.Queue = queue.Queue()
         self._writer = threading.Thread(target=self._write_loop, name="conductor-recorder", daemon=True)
         self._writer.start()
@@ -181,6 +199,11 @@ class Recorder:
         if self.failure is not None:
             raise self.failure
 
+    @property
+    def pending(self) -> int:
+        """Flushes handed to the writer thread and not yet written (its queue depth)."""
+        return self._queue.qsize()
+
     def flush(self) -> None:
         """Hand the buffered rows to the writer thread (a new Parquet part, rerun columns)."""
         n = self._count
@@ -231,9 +254,10 @@ class Recorder:
         """Write one part; (rows, bytes) written."""
         path = self.log_dir / f"part-{self._parts:05d}.parquet"
         partial = self.log_dir / f".part-{self._parts:05d}.parquet.partial"  # hidden: readers skip it
-        arrays = [pa.array(ticks)] + [pa.array(rows[:, i]) for i in range(rows.shape[1])]
+        arrays = [pa.array(ticks), *map(pa.array, np.ascontiguousarray(rows.T))]  # one copy, then no copy per column
         try:
-            pq.write_table(pa.Table.from_arrays(arrays, schema=self._arrow_schema), partial)
+            # no dictionary pages: float columns rarely repeat, and trying costs a quarter of the write
+            pq.write_table(pa.Table.from_arrays(arrays, schema=self._arrow_schema), partial, use_dictionary=False)
             partial.replace(path)
         except OSError as exc:
             partial.unlink(missing_ok=True)
@@ -244,11 +268,19 @@ class Recorder:
         return len(rows), path.stat().st_size
 
     def _send_rerun(self, rows: np.ndarray) -> int:
-        """Send one flush's rows to rerun and flush the file; rows sent."""
+        """Send rows to rerun and flush the file; rows sent.
+
+        The scalar series go as one Arrow record batch, one column per entity, which rerun splits into
+        one chunk per entity: what ``rr.send_columns`` of ``rr.Scalars`` per variable sends, in one call.
+        """
         times = rows[:, self.schema.index("time")]
         index = [rr.TimeColumn("sim_time", duration=times)]
-        for i, path in self._rerun_columns:
-            rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=rows[:, i]), recording=self.rec)
+        if self._rerun_columns:
+            offsets = pa.array(np.arange(len(rows) + 1, dtype=np.int32))  # one scalar per row
+            series = [pa.ListArray.from_arrays(offsets, column)
+                      for column in np.ascontiguousarray(rows[:, self._rerun_columns].T)]
+            batch = pa.RecordBatch.from_arrays([index[0].as_arrow_array(), *series], schema=self._rerun_schema)
+            rr.send_record_batch(batch, recording=self.rec)
         for entity, ix, iy in self._points2d:
             points = rr.Points2D.columns(positions=rows[:, [ix, iy]])
             rr.send_columns(entity, indexes=index, columns=points, recording=self.rec)
@@ -290,6 +322,7 @@ class Recorder:
 
         Never raises: a failure is left in :attr:`failure` for the caller to report.
         """
+        start, cpu_start = time.perf_counter(), time.process_time()
         if self._writer.is_alive():
             self.flush()
             self._queue.put(None)
@@ -297,3 +330,5 @@ class Recorder:
         if self.rec is not None and self._flush_rerun():
             self.rec.disconnect()  # writes the footer: the flush just proved the file writer alive
         self.rec = None
+        self.close_seconds += time.perf_counter() - start
+        self.close_cpu_seconds += time.process_time() - cpu_start
