@@ -18,7 +18,10 @@ from dataclasses import dataclass, field
 
 from conductor.dashboard import recorded_names, setup_top_view, style_series, walking_blueprint
 from conductor.errors import ConfigError
+from conductor.world import Terrain
 from conductor_algorithms.balance import Balance, BalanceParams
+from conductor_algorithms.landing_metrics import landing_figures
+from conductor_algorithms.walk_controllers_compliance import ComplianceControllers, add_compliance_controllers
 from conductor_algorithms.walk_metrics import walk_figures
 from conductor_algorithms.walk_setup import WalkSettings, check_limits, plan_for
 
@@ -30,17 +33,23 @@ class Params(WalkSettings):
     Attributes:
         stabilize: run the stabilizer (``conductor_algorithms.balance``); off plays the plan open loop.
         balance: the stabilizer's gains.
+        compliance: the chapter-5 compliance controllers, after the stabilizer
+            (``conductor_algorithms.walk_controllers_compliance``), all off by default.
+        plan_terrain: the ground the planner plans on; unset: the world's terrain. A plate in
+            the world and none here is a step the planner does not know about.
     """
 
     stabilize: bool = True
     balance: BalanceParams = field(default_factory=BalanceParams)
+    compliance: ComplianceControllers = field(default_factory=ComplianceControllers)
+    plan_terrain: Terrain | None = None
 
 
 def build(ctx):
     """Estimator, arms held at home, the walking planner; the plan is made (and checked) here."""
     params = ctx.params(Params)
     rate = 1.0 / ctx.period
-    terrain = ctx.config.world.terrain
+    terrain = params.plan_terrain if params.plan_terrain is not None else ctx.config.world.terrain
     try:
         walk, offset = plan_for(params, ctx.platform, terrain, rate, ctx.config.safety.ramp_time)
         ctx.add("estimator")
@@ -50,6 +59,7 @@ def build(ctx):
         if params.stabilize:
             ctx.add(Balance(ctx.platform, walking.plan.com_height, walking.robot.com_offset, params=params.balance,
                             rate=rate))
+        add_compliance_controllers(ctx, params.compliance, walking, rate)
     except (ConfigError, ValueError) as exc:
         raise ConfigError(f"{ctx.config_name}: script.{exc}") from None
     style_series(ctx)
@@ -62,6 +72,10 @@ def blueprint(ctx):
 
 
 def summarize(log, ctx):
-    """Fall, ZMP margins, CoM tracking (estimated and true), steps, distance, heading, pushes (docs/walking.md)."""
+    """Fall, ZMP margins, CoM tracking (estimated and true), steps, distance, heading, pushes (docs/walking.md);
+    landings on simulator truth (``conductor_algorithms.landing_metrics``)."""
     walking = next(a for a in ctx.algorithms if a.name == "walking")
-    return walk_figures(log, walking.plan, ctx.platform, ctx.config.safety, ctx.config.world)
+    figures = walk_figures(log, walking.plan, ctx.platform, ctx.config.safety, ctx.config.world)
+    if "truth.lfoot.fz" in log:
+        figures.update(landing_figures(log, ctx.platform, walking.plan.params.ssp))
+    return figures
