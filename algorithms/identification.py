@@ -11,9 +11,9 @@ Two successive peaks of the same sign, at ``T_p1`` and ``T_p2`` with values ``P_
     ω_d = ω_n sqrt(1 − ζ²)                                           (Eq. 5.21)
 
 and the pendulum's stiffness and damping follow from the mass and the CoM height
-(Eq. 5.22–5.23, :class:`~conductor_algorithms.sway_model.SwayMode`). Peaks are located
-between samples by a parabola through the sample and its two neighbours, so a 200 Hz log
-times a 3 Hz sway to well under a sample.
+(Eq. 5.22–5.23, :class:`~conductor_algorithms.sway_model.SwayMode`). Each peak is the
+largest sample of its lobe (robust to sensor noise), located between samples by a parabola
+through it and its two neighbours, so a 200 Hz log times a 3 Hz sway to well under a sample.
 """
 
 from __future__ import annotations
@@ -22,6 +22,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+#: Share of the first peak the response must cross back by to start a new lobe.
+HYSTERESIS = 0.05
 
 
 @dataclass(frozen=True)
@@ -46,39 +49,53 @@ class SecondOrderFit:
         return self.omega_n * math.sqrt(1.0 - self.zeta**2)
 
 
-def _peaks(t: np.ndarray, y: np.ndarray) -> list[tuple[float, float]]:
-    """(time, value) of every strict local maximum of ``y``, refined by a parabola."""
-    out = []
-    for k in np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1:
-        a, b, c = y[k - 1], y[k], y[k + 1]
-        curvature = a - 2.0 * b + c
-        shift = 0.5 * (a - c) / curvature if curvature < 0 else 0.0
-        dt = 0.5 * (t[k + 1] - t[k - 1])
-        out.append((float(t[k] + shift * dt), float(b - 0.25 * (a - c) * shift)))
-    return out
+def _refined(t: np.ndarray, y: np.ndarray, k: int) -> tuple[float, float]:
+    """(time, value) of the peak at sample ``k``, refined by a parabola through its neighbours."""
+    if k == 0 or k == len(y) - 1:
+        return float(t[k]), float(y[k])
+    a, b, c = y[k - 1], y[k], y[k + 1]
+    curvature = a - 2.0 * b + c
+    shift = 0.5 * (a - c) / curvature if curvature < 0 else 0.0
+    return float(t[k] + shift * 0.5 * (t[k + 1] - t[k - 1])), float(b - 0.25 * (a - c) * shift)
 
 
 def identify(t: np.ndarray, y: np.ndarray, rest: float = 0.0) -> SecondOrderFit:
     """Fit Eq. 5.18 to the impulse response ``y`` [any unit] sampled at ``t`` [s].
 
-    The first peak is the largest displacement from ``rest`` (its sign sets which way
-    the response is read); the second is the next peak of the same sign.
+    The first peak is the largest local maximum of the displacement from ``rest`` (the
+    log's first sample, the end of a push, is not one; the larger side sets which way the
+    response is read); the second is the largest sample of the next lobe of that sign, a
+    lobe starting when the response crosses :data:`HYSTERESIS` of the first peak back from
+    the other side (so sensor noise near zero makes no peaks of its own).
 
     Raises:
-        ValueError: fewer than two peaks, or a second peak not below the first (not a
-            decaying oscillation).
+        ValueError: no second lobe (log too short or overdamped), or a second peak not below
+            the first (not a decaying oscillation).
     """
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float) - rest
     if t.shape != y.shape or t.ndim != 1:
         raise ValueError(f"identify: t and y must be 1-D of one length, got {t.shape} and {y.shape}")
     sign = 1.0 if y.max() >= -y.min() else -1.0
-    peaks = [p for p in _peaks(t, sign * y) if p[1] > 0.0]
-    if len(peaks) < 2:
-        raise ValueError(f"identify: {len(peaks)} peak(s) in the response, need two (log too short or overdamped)")
-    first = int(np.argmax([v for _, v in peaks]))
-    if first + 1 >= len(peaks):
-        raise ValueError("identify: no peak after the largest one (log too short)")
-    (t1, p1), (t2, p2) = peaks[first], peaks[first + 1]
+    y = sign * y
+    maxima = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+    if not len(maxima):
+        raise ValueError("identify: no peak inside the log")
+    first = int(maxima[np.argmax(y[maxima])])
+    band = HYSTERESIS * y[first]
+    below = np.flatnonzero(y[first:] < -band)
+    if not len(below):
+        raise ValueError("identify: the response never swings back (log too short or overdamped)")
+    start = first + int(below[0])
+    above = np.flatnonzero(y[start:] > band)
+    if not len(above):
+        raise ValueError("identify: no second peak (log too short or overdamped)")
+    lobe = start + int(above[0])
+    back = np.flatnonzero(y[lobe:] < -band)
+    end = lobe + int(back[0]) if len(back) else len(y)
+    second = lobe + int(np.argmax(y[lobe:end]))
+    if second == len(y) - 1:
+        raise ValueError("identify: the second peak is the log's last sample (log too short)")
+    (t1, p1), (t2, p2) = _refined(t, y, first), _refined(t, y, second)
     if not 0.0 < p2 < p1:
         raise ValueError(f"identify: peaks {p1:.3g} then {p2:.3g} do not decay")
     omega_d = 2.0 * math.pi / (t2 - t1)

@@ -30,7 +30,7 @@ def test_identify_recovers_a_second_order_impulse_response():
     fit = identify(t, y, rest=0.003)
     assert fit.omega_n == pytest.approx(omega, rel=0.01)
     assert fit.zeta == pytest.approx(zeta, rel=0.01)
-    with pytest.raises(ValueError, match="peak"):
+    with pytest.raises(ValueError, match="identify"):
         identify(t[:20], y[:20], rest=0.003)
 
 
