@@ -1,0 +1,27 @@
+# Robustness table (issue 9 item 4) for the lower-body compliance (docs/balance.md, chapter 5): the
+# success rate of a 4-step mini_hubo walk in MuJoCo pushed once sideways or forward in the second step's
+# single support (jitter spreads the push over it), against the largest push speed, with today's
+# stabilizer alone and with the compliance on. 20 seeds per point; a small version:
+#
+#   conductor campaign configs/campaigns/compliance_walk_push_mini_hubo.yaml --out /tmp/c   # full
+config: ../mini_hubo_mujoco.yaml
+script: ../../scripts/walk.py
+set:
+  - script.steps=4
+  - world.random_pushes.count=1
+  - world.random_pushes.start=3.19
+  - world.random_pushes.jitter=0.13
+  - world.random_pushes.min_speed=0.15
+  - world.random_pushes.directions=[0, 90, 180, 270]
+grid:
+  script.compliance.landing.enabled: [false, true]
+  world.random_pushes.max_speed: [0.2, 0.3, 0.4, 0.5]
+seeds: 20
+seed: 9
+seed_paths: [world.random_pushes.seed]
+success:
+  - {figure: script.fell, equals: false}
+  - {figure: script.completed, equals: true}
+plot:
+  x: world.random_pushes.max_speed
+  lines: [script.compliance.landing.enabled]
