@@ -1,9 +1,9 @@
 # Robustness table (issue 9 item 4) for the lower-body compliance (docs/balance.md, chapter 5): the
-# success rate of a 4-step drc_hubo walk in MuJoCo pushed once sideways or forward in the second step's
+# success rate of a 4-step drc_hubo walk in MuJoCo pushed once (forward, left, back or right) in the second step's
 # single support (jitter spreads the push over it), against the largest push speed, with today's
-# stabilizer alone and with the compliance on. 20 seeds per point; a small version:
+# stabilizer alone and with the compliance on. 20 seeds per point (the lead runs it on a quiet machine):
 #
-#   conductor campaign configs/campaigns/compliance_walk_push_drc_hubo.yaml --out /tmp/c   # full
+#   conductor campaign configs/campaigns/compliance_walk_push_drc_hubo.yaml
 config: ../drc_hubo_mujoco.yaml
 script: ../../scripts/walk.py
 set:
