@@ -133,3 +133,33 @@ def test_the_landing_compliance_lowers_the_true_landing_force(tmp_path, platform
         assert figures[on]["truth_touchdowns"] == figures[on]["planned_steps"]
     for key, cut in (("landing_force_peak_mean_w", peak_cut), ("landing_force_sustained_mean_w", sustained_cut)):
         assert figures[True][key] <= (1.0 - cut) * figures[False][key], key
+
+
+@pytest.mark.slow
+def test_mini_hubo_on_rx28_servos_walks_20_steps_with_the_compliance(tmp_path):
+    """Issue 9 item 4: the realistic world (RX-28 servos, self-collision, noisy sensors; random pushes off),
+    20 steps: as many touchdowns as steps (F/T and truth) and the distance within 3 % (truth)."""
+    summary = walk(tmp_path, "mini_hubo_mujoco_realistic.yaml",
+                   ["script.steps=20", "world.random_pushes.count=0", "script.compliance.landing.enabled=true"])
+    figures = summary["script"]
+    assert summary["outcome"] == "completed", summary["message"]
+    assert not figures["fell"] and figures["completed"]
+    assert figures["steps"] == figures["truth_touchdowns"] == figures["planned_steps"]
+    assert abs(figures["distance_error_pct"]) <= 3.0
+
+
+#: (platform, config overrides of a push while walking the robot falls with today's stabilizer alone).
+PUSHES = [("mini_hubo", ["world.pushes=[{time: 3.1915, velocity_change: [0.0, 0.3, 0.0], duration: 0.1}]"])]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("platform,push", PUSHES, ids=[p for p, _ in PUSHES])
+def test_a_push_the_stabilizer_alone_falls_to_is_survived_with_the_compliance(tmp_path, platform, push):
+    """Issue 9 item 5: a sideways 0.1 s push in the second step's single support (bench/balance.py's
+    walking push time), above the largest the stabilizer alone survives (docs/balance.md)."""
+    survived = {}
+    for on in (False, True):
+        summary = walk(tmp_path / str(on), f"{platform}_mujoco.yaml",
+                       ["script.steps=4", *push, f"script.compliance.landing.enabled={str(on).lower()}"])
+        survived[on] = summary["script"]["survived"]
+    assert survived == {False: False, True: True}
