@@ -77,7 +77,8 @@ class ComplianceParams:
         ready_deflection: the same for the walk-ready model ``k_dsp`` (both feet down, not
             walking; and the DSP when ``dsp_model`` is ``constant``).
         dsp_model: double support: ``variable`` (Eq. 5.14–5.15), ``constant`` (``k_dsp``,
-            the impedance of Fig. 5.7) or ``off`` (no force compliance in the DSP).
+            the impedance of Fig. 5.7) or ``none`` (no force compliance in the DSP; not ``off``,
+            which YAML reads as false).
         late_force: ``F_late`` pushing a late leg down, a share of ``W_t``.
         max_extension: largest extension of a late leg, in leg lengths.
         max_retraction: largest shortening, in leg lengths.
@@ -95,7 +96,7 @@ class ComplianceParams:
     damping_ratio: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})
     landing_deflection: float = field(default=0.2, metadata={"min": 1e-4, "max": 10.0})
     ready_deflection: float = field(default=0.04, metadata={"min": 1e-4, "max": 10.0})
-    dsp_model: Literal["variable", "constant", "off"] = "variable"
+    dsp_model: Literal["variable", "constant", "none"] = "variable"
     late_force: float = field(default=0.1, metadata={"min": 0.0, "max": 2.0})
     max_extension: float = field(default=0.06, metadata={"min": 0.0, "max": 0.5})
     max_retraction: float = field(default=0.08, metadata={"min": 0.0, "max": 0.5})
@@ -250,7 +251,7 @@ class Compliance(Algorithm):
     def _step_force(self, i: int, phase: LegPhase, fz: float, fref: float, contact: bool) -> float:
         """One leg's force compliance; returns its stiffness [N/m]."""
         p, leg = self.params, self.force[i]
-        if phase == LegPhase.LIFT or (phase == LegPhase.DSP and p.dsp_model == "off"):
+        if phase == LegPhase.LIFT or (phase == LegPhase.DSP and p.dsp_model == "none"):
             leg.relax(self.dt, p.lift_return)
             return 0.0
         if phase == LegPhase.LATE:
