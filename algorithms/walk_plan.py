@@ -55,6 +55,13 @@ class WalkPlan:
         joints: leg joint references in :attr:`joint_names` order, (N, 12).
         joint_names: hubo-ach names of the leg joints.
         footholds: the initial left and right footholds, then one per step.
+        com_correction: horizontal correction added to the CoM planner's output, (N, 2) [m]
+            (the §5.2 ZMP adjustment, :mod:`conductor_algorithms.zmp_adjust`); ``None``: not adjusted.
+            :attr:`com` includes it: ``com`` is where the pelvis is placed from (``pelvis = com - R
+            com_offset``, the home pose's offset).
+        body_com: the whole body's CoM of the planned joints (pinocchio's model), (N, 3) [m], when
+            the plan was adjusted; it differs from :attr:`com` by what the home pose's CoM offset
+            misses (the legs' configuration) and stays near the CoM planner's output.
     """
 
     params: WalkParams
@@ -74,6 +81,8 @@ class WalkPlan:
     joints: np.ndarray
     joint_names: tuple[str, ...]
     footholds: tuple[Footstep, ...]
+    com_correction: np.ndarray | None = None
+    body_com: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -102,7 +111,7 @@ class WalkPlan:
 
 def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None = None,
               start: tuple[float, float, float] = (0.0, 0.0, 0.0), gravity: float = GRAVITY,
-              timings: dict[str, float] | None = None) -> WalkPlan:
+              timings: dict[str, float] | None = None, com_correction: np.ndarray | None = None) -> WalkPlan:
     """Plan a whole walk.
 
     Args:
@@ -113,6 +122,8 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
         gravity: ``g`` [m/s²].
         timings: if given, receives the CPU time of this thread in each stage [s] (``bench/walking.py``;
             unlike wall time it does not count the time the thread waits for a core).
+        com_correction: added to the planner's horizontal CoM, (N, 2) [m], N the samples of the
+            walk's timeline (the §5.2 adjustment of :func:`conductor_algorithms.zmp_adjust.adjusted_plan`).
 
     Raises:
         ConfigError: a parameter the robot cannot walk with (named in the message), including
@@ -145,6 +156,11 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
     heading = lfoot[:, 3] + footsteps.wrap_angle(rfoot[:, 3] - lfoot[:, 3]) / 2.0
     lap("swing")
     com_xy = _plan_com(params, timeline, table, zmp_ref, heading, zc, dt, gravity)
+    if com_correction is not None:
+        if np.shape(com_correction) != com_xy.shape:
+            raise ValueError(f"plan_walk: com_correction has shape {np.shape(com_correction)}, "
+                             f"the plan {com_xy.shape}")
+        com_xy = com_xy + com_correction
     lap("com")
     com_z = _vertical_com(params, timeline, table, zc, robot)
     com = np.column_stack([com_xy, com_z])
@@ -173,7 +189,7 @@ def plan_walk(params: WalkParams, robot: WalkingRobot, terrain: Terrain | None =
     support = np.where(swinging, np.where(left_swings, RIGHT, LEFT), DOUBLE)
     lap("support")
     return WalkPlan(params, dt, zc, timeline.t, zmp_ref, com, pelvis, pelvis_rpy, lfoot, rfoot, lift, support,
-                    timeline.phase, timeline.step, joints, LEG_JOINTS, (left0, right0, *steps))
+                    timeline.phase, timeline.step, joints, LEG_JOINTS, (left0, right0, *steps), com_correction)
 
 
 class _Stopwatch:

@@ -10,6 +10,13 @@ dashboards. In online mode the horizontal CoM comes from
 reference ZMP ``N_L`` ticks ahead, Eq. 3.28) and the legs are solved for that tick
 only (:class:`~conductor_algorithms.ik.PlannedLegs`); the offline plan supplies the
 footholds, the swing feet, the pelvis orientation and the vertical CoM.
+
+With ``zmp_adjust`` the plan carries the §5.2 CoM correction
+(:mod:`~conductor_algorithms.zmp_adjust`; added online too), and ``plan.com`` is the
+whole body's CoM of the planned joints (:attr:`WalkPlan.body_com`), the CoM a stabilizer
+should hold; the pelvis is then not ``plan.com`` minus the home pose's CoM offset, and the
+difference is written as ``plan.pelvis_shift.x/y/z`` (:data:`PELVIS_SHIFT`) for the
+stabilizer to place the pelvis by.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from conductor_algorithms import preview
 from conductor_algorithms.ik import LEG_JOINTS, PlannedLegs, rot_z, rpy
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams
 from conductor_algorithms.walk_plan import WalkPlan, plan_walk
+from conductor_algorithms.zmp_adjust import ZmpAdjustParams, adjusted_plan
 
 #: The plan's state variables by output group, in write order.
 PLAN_OUTPUTS = {
@@ -43,6 +51,9 @@ PLAN_OUTPUTS = {
     "plan.support": (Variable("plan.support", "1", "0 double support, 1 left foot, 2 right foot"),),
 }
 PLAN_VARIABLES = tuple(v for group in PLAN_OUTPUTS.values() for v in group)
+#: Written by an adjusted plan: where the pelvis is, against ``plan.com`` minus the home pose's CoM offset.
+PELVIS_SHIFT = tuple(Variable(f"plan.pelvis_shift.{a}", "m", "pelvis placement beyond plan.com - home CoM offset")
+                     for a in "xyz")
 
 
 class Walking(Algorithm):
@@ -56,6 +67,7 @@ class Walking(Algorithm):
             ``preview`` and ``combined`` only).
         com_offset: CoM in the pelvis frame in the home pose [m] (e.g. from ``RobotModel.com``).
         rate: control rate [Hz]; the platform's by default.
+        zmp_adjust: adjust the plan for the legs' mass (§5.2); ``None``: the plan as planned.
 
     Raises:
         ConfigError: a parameter the robot cannot walk with, named in the message.
@@ -69,7 +81,8 @@ class Walking(Algorithm):
 
     def __init__(self, platform: Platform, params: WalkParams | Mapping[str, Any] | None = None,
                  terrain: Terrain | None = None, online: bool = False,
-                 com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0), rate: float | None = None):
+                 com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0), rate: float | None = None,
+                 zmp_adjust: ZmpAdjustParams | None = None):
         super().__init__(platform)
         if params is None or isinstance(params, Mapping):
             params = from_data(WalkParams, dict(params or {}), "walking")
@@ -80,6 +93,9 @@ class Walking(Algorithm):
         self.robot = WalkingRobot.from_platform(platform, com_offset, rate)
         started = time.perf_counter()
         self.plan: WalkPlan = plan_walk(params, self.robot, terrain)
+        if zmp_adjust is not None:
+            self.plan = adjusted_plan(self.plan, self.robot, platform, terrain, zmp_adjust)
+            self.writes = {**type(self).writes, "plan.pelvis_shift": tuple(v.name for v in PELVIS_SHIFT)}
         self.plan_seconds = time.perf_counter() - started
         self.online = online
         self._t0: float | None = None
@@ -89,8 +105,8 @@ class Walking(Algorithm):
         self._forward: tuple[np.ndarray, np.ndarray] | None = None
 
     def outputs(self) -> list[Variable]:
-        """The ``plan.*`` variables."""
-        return list(PLAN_VARIABLES)
+        """The ``plan.*`` variables (with ``plan.pelvis_shift.*`` when the plan was adjusted)."""
+        return list(PLAN_VARIABLES) + (list(PELVIS_SHIFT) if self.plan.body_com is not None else [])
 
     def start(self, state: State) -> None:
         """Start the walk at the current run time; online, set up the preview and the per-tick IK."""
@@ -106,7 +122,8 @@ class Walking(Algorithm):
                                       (plan.rfoot[:, :3], rot_z(plan.rfoot[:, 3]))), label=plan.step, dt=plan.dt)
             if self.params.planner == "combined":  # keep the plan's CoM along the heading (section 4.1)
                 along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-                forward = np.einsum("ij,ij->i", plan.com[:, :2], along)[:, None] * along
+                planned = plan.com[:, :2] - (plan.com_correction if plan.com_correction is not None else 0.0)
+                forward = np.einsum("ij,ij->i", planned, along)[:, None] * along
                 self._forward = (forward, np.stack([-along[:, 1], along[:, 0]], axis=1))
 
     def step(self, state: State) -> None:
@@ -124,9 +141,15 @@ class Walking(Algorithm):
             if self._forward is not None:
                 forward, normal = self._forward[0][k], self._forward[1][k]
                 com[:2] = forward + (normal @ com[:2]) * normal
+            if plan.com_correction is not None:
+                com[:2] += plan.com_correction[k]
             joints = self._legs.solve(k, com)
         self.output("legs").write(state, joints)
         self.output("plan.zmp").write(state, plan.zmp_ref[k])
+        if plan.body_com is not None:
+            shift = plan.com[k] - plan.body_com[k]
+            self.output("plan.pelvis_shift").write(state, shift)
+            com = com - shift
         self.output("plan.com").write(state, com)
         self.output("plan.lfoot").write(state, plan.lfoot[k])
         self.output("plan.rfoot").write(state, plan.rfoot[k])
