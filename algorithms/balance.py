@@ -30,11 +30,22 @@ the estimator, ankle F/T, IMU) and solves the legs again with the analytic IK
 
 Each loop is off when its gain is zero. The algorithm overwrites the twelve leg
 references the walking planner wrote in the same tick, so it comes after it.
+
+Controllers that run before it adjust its references by name, never its output:
+``com_inputs`` name variable pairs ``<prefix>.x/y`` [m] added to the planned CoM
+(the LQI balance of §5.1 writes ``lqi.com.x/y``), ``torso_inputs`` pairs
+``<prefix>.roll/pitch`` [rad] added to the planned pelvis orientation (the
+upper-body compensator of §5.3 writes ``ub.torso.roll/pitch``), ``pelvis_inputs``
+triples ``<prefix>.x/y/z`` [m] added to the pelvis position only (a plan adjusted for
+the legs' mass, §5.2, writes ``plan.pelvis_shift.x/y/z``: its ``plan.com`` is the whole
+body's CoM, not the pelvis plus the home pose's CoM offset). Every loop above then
+works on the adjusted reference, so none of them undoes the adjustment.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -123,6 +134,9 @@ class Balance(Algorithm):
         torso: planned pelvis roll and pitch [rad].
         params: gains.
         rate: control rate [Hz]; the platform's by default.
+        com_inputs: prefixes of ``<prefix>.x/y`` CoM adjustments [m] to add to the plan's CoM.
+        torso_inputs: prefixes of ``<prefix>.roll/pitch`` adjustments [rad] to add to ``torso``.
+        pelvis_inputs: prefixes of ``<prefix>.x/y/z`` pelvis shifts [m] to add to the pelvis placement.
     """
 
     name = "balance"
@@ -131,8 +145,14 @@ class Balance(Algorithm):
 
     def __init__(self, platform: Platform, com_height: float, com_offset: tuple[float, float, float],
                  torso: tuple[float, float] = (0.0, 0.0), params: BalanceParams | None = None,
-                 rate: float | None = None):
+                 rate: float | None = None, com_inputs: Sequence[str] = (), torso_inputs: Sequence[str] = (),
+                 pelvis_inputs: Sequence[str] = ()):
         super().__init__(platform)
+        self.com_inputs = [(f"{p}.x", f"{p}.y") for p in com_inputs]
+        self.torso_inputs = [(f"{p}.roll", f"{p}.pitch") for p in torso_inputs]
+        self.pelvis_inputs = [tuple(f"{p}.{a}" for a in "xyz") for p in pelvis_inputs]
+        inputs = self.com_inputs + self.torso_inputs + self.pelvis_inputs
+        self.reads = (*type(self).reads, *(n for names in inputs for n in names))
         self.params = params or BalanceParams()
         self.dt = 1.0 / (rate or platform.control_rate)
         self.omega = math.sqrt(GRAVITY / com_height)
@@ -243,6 +263,11 @@ class Balance(Algorithm):
         p = self.params
         com = np.array([state["com.x"], state["com.y"]])
         plan_com = np.array([state["plan.com.x"], state["plan.com.y"], state["plan.com.z"]])
+        for x, y in self.com_inputs:
+            plan_com[:2] += state[x], state[y]
+        torso = self.torso.copy()
+        for roll, pitch in self.torso_inputs:
+            torso += state[roll], state[pitch]
         zmp_ref = np.array([state["plan.zmp.x"], state["plan.zmp.y"]])
         measured = bool(np.all(np.isfinite(com)))
         zmp_shift = p.dcm_gain * self._dcm_error(com, plan_com[:2]) if measured else np.zeros(2)
@@ -253,9 +278,11 @@ class Balance(Algorithm):
 
         lyaw, ryaw = state["plan.lfoot.yaw"], state["plan.rfoot.yaw"]
         heading = lyaw + float(wrap_angle(ryaw - lyaw)) / 2.0
-        pelvis_rot = rpy(np.array([self.torso[0]]), np.array([self.torso[1]]), np.array([heading]))
+        pelvis_rot = rpy(np.array([torso[0]]), np.array([torso[1]]), np.array([heading]))
         target = plan_com.copy()
         target[:2] += self.shift
+        for names in self.pelvis_inputs:
+            target += [state[n] for n in names]
         pelvis = target[None] - pelvis_rot @ self.com_offset
         if p.placement > 0.0:
             self._update_placement(state, pelvis[0], pelvis_rot[0])

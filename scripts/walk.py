@@ -4,7 +4,8 @@
     conductor run configs/drc_hubo_pybullet.yaml scripts/walk.py --set script.steps=6 --set script.turn=15
 
 Algorithms, in tick order: the state estimator, the arms held in the home pose, the walking
-planner (``conductor_algorithms.walking``) and the stabilizer (``conductor_algorithms.balance``).
+planner (``conductor_algorithms.walking``), the chapter-5 controllers enabled in
+``script.controllers`` and the stabilizer (``conductor_algorithms.walk_controllers``).
 Lengths and durations left unset come from the platform's legs
 (``conductor_algorithms.walk_setup``); bad parameters, and plans the legs cannot reach within
 their joint limits, are rejected in ``build``, before the driver is opened, naming
@@ -18,7 +19,8 @@ from dataclasses import dataclass, field
 
 from conductor.dashboard import recorded_names, setup_top_view, style_series, walking_blueprint
 from conductor.errors import ConfigError
-from conductor_algorithms.balance import Balance, BalanceParams
+from conductor_algorithms.balance import BalanceParams
+from conductor_algorithms.walk_controllers import Controllers, add_controllers, plan_adjustment
 from conductor_algorithms.walk_metrics import walk_figures
 from conductor_algorithms.walk_setup import WalkSettings, check_limits, plan_for
 
@@ -30,10 +32,12 @@ class Params(WalkSettings):
     Attributes:
         stabilize: run the stabilizer (``conductor_algorithms.balance``); off plays the plan open loop.
         balance: the stabilizer's gains.
+        controllers: the chapter-5 controllers (``conductor_algorithms.walk_controllers``), all off by default.
     """
 
     stabilize: bool = True
     balance: BalanceParams = field(default_factory=BalanceParams)
+    controllers: Controllers = field(default_factory=Controllers)
 
 
 def build(ctx):
@@ -45,11 +49,10 @@ def build(ctx):
         walk, offset = plan_for(params, ctx.platform, terrain, rate, ctx.config.safety.ramp_time)
         ctx.add("estimator")
         ctx.add("posture", pose="home")
-        walking = ctx.add("walking", params=walk, terrain=terrain, online=params.online, com_offset=offset, rate=rate)
+        walking = ctx.add("walking", params=walk, terrain=terrain, online=params.online, com_offset=offset, rate=rate,
+                          zmp_adjust=plan_adjustment(params.controllers))
         check_limits(walking.plan, ctx.platform)
-        if params.stabilize:
-            ctx.add(Balance(ctx.platform, walking.plan.com_height, walking.robot.com_offset, params=params.balance,
-                            rate=rate))
+        add_controllers(ctx, params.controllers, walking, rate, params.balance if params.stabilize else None)
     except (ConfigError, ValueError) as exc:
         raise ConfigError(f"{ctx.config_name}: script.{exc}") from None
     style_series(ctx)
