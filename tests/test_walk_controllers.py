@@ -28,7 +28,8 @@ def _feet_in_pelvis(com_shift: tuple[float, float]) -> np.ndarray:
     balance = Balance(PLATFORM, walking.plan.com_height, walking.robot.com_offset, params=BalanceParams(**OFF),
                       com_inputs=("lqi.com",))
     extra = [Variable(f"lqi.com.{a}", "m", "test CoM correction") for a in "xy"]
-    schema = Schema.for_platform(PLATFORM, walking.outputs() + balance.outputs() + StateEstimator(PLATFORM).outputs() + extra)
+    outputs = walking.outputs() + balance.outputs() + StateEstimator(PLATFORM).outputs() + extra
+    schema = Schema.for_platform(PLATFORM, outputs)
     walking.bind(schema)
     balance.bind(schema)
     state = State(schema)
