@@ -30,6 +30,16 @@ LIFT_PER_LEG = 0.08
 #: Default single and double support as multiples of the pendulum time constant sqrt(z_c / g).
 SSP_PER_TC = 3.4
 DSP_PER_TC = 1.4
+#: Default double support of the ``static`` planner, in pendulum time constants. Static walking takes the
+#: CoM for the ZMP (section 4.2), true only while the CoM's acceleration is small: the cubic ramps of
+#: the CoM over ``dsp / 2`` put the cart-table ZMP up to ``(z_c/g) 6 d / (dsp/2)²`` beyond the support
+#: foot (``d`` the ramp's length); at :data:`DSP_PER_TC` that is 0.4–1.1 m on the three robots. At 6 time
+#: constants the plans of the three robots keep it on the soles (``tests/test_planner_zmp.py``).
+STATIC_DSP_PER_TC = 6.0
+#: Default cycloid weight W (Eq. 3.37) of the ``cycloid`` and ``combined`` planners: at W = 1 the
+#: cart-table ZMP of DRC-Hubo's plan leaves its soles by 6 mm (82 % of the samples inside); at 2 it
+#: keeps ≥ 10 mm inside on the three robots (``tests/test_planner_zmp.py``).
+CYCLOID_WEIGHT = 2.0
 #: Default standing time around the walk [s]: the preview horizon, so the CoM starts and ends at rest.
 SETTLE = 1.6
 #: Lowest default CoM height, as a share of the home pose's (see :func:`fit_com_height`).
@@ -49,7 +59,8 @@ class WalkSettings:
         lateral: sideways advance per step [m], positive to the left.
         turn: heading change per step [deg], positive to the left.
         ssp: single-support duration [s]; default :data:`SSP_PER_TC` pendulum time constants.
-        dsp: double-support duration [s]; default :data:`DSP_PER_TC` pendulum time constants.
+        dsp: double-support duration [s]; default :data:`DSP_PER_TC` pendulum time constants
+            (:data:`STATIC_DSP_PER_TC` with the ``static`` planner).
         foot_lift: swing-foot lift above the highest foothold or obstacle [m]; default
             :data:`LIFT_PER_LEG` leg lengths.
         com_height: CoM height above the sole [m]; default the home pose's, lowered as far as the
@@ -58,7 +69,7 @@ class WalkSettings:
         stand_before: standing time before the first step [s]; default the safety ramp plus
             :data:`SETTLE` (the preview controller starts moving the CoM before the first step).
         stand_after: standing time after the last step [s]; default :data:`SETTLE`.
-        weight: cycloid weight W (Eq. 3.37).
+        weight: cycloid weight W (Eq. 3.37); default :data:`CYCLOID_WEIGHT`.
         step_to: step-to gait, the other foot lands beside the first (stairs, obstacles).
         leg_extension: the pelvis follows the legs' reach every sample, no hip-ankle distance
             beyond this share of ``thigh + shin`` (``WalkParams.leg_extension``); default: a
@@ -77,7 +88,7 @@ class WalkSettings:
     online: bool = False
     stand_before: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
     stand_after: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
-    weight: float = field(default=1.0, metadata={"min": 0.1, "max": 100.0})
+    weight: float = field(default=CYCLOID_WEIGHT, metadata={"min": 0.1, "max": 100.0})
     step_to: bool = False
     leg_extension: float | None = field(default=None, metadata={"min": 0.5, "max": 1.0})
 
@@ -88,7 +99,7 @@ def com_offset(platform: Platform) -> np.ndarray:
 
 
 def platform_defaults(platform: Platform) -> dict[str, float]:
-    """Stride, foot lift, SSP and DSP scaled to the platform's legs.
+    """Stride, foot lift, SSP and DSP (and the static planner's DSP) scaled to the platform's legs.
 
     Lengths scale with the leg length ``thigh + shin``; durations with the
     pendulum time constant ``sqrt(z_c / g)`` of the home CoM height (Eq. 3.15),
@@ -98,7 +109,8 @@ def platform_defaults(platform: Platform) -> dict[str, float]:
     leg = legs.thigh + legs.shin
     tc = math.sqrt((platform.home_base_height + com_offset(platform)[2]) / 9.81)
     return {"stride": STRIDE_PER_LEG * leg, "foot_lift": LIFT_PER_LEG * leg,
-            "ssp": round(SSP_PER_TC * tc, 3), "dsp": round(DSP_PER_TC * tc, 3)}
+            "ssp": round(SSP_PER_TC * tc, 3), "dsp": round(DSP_PER_TC * tc, 3),
+            "static_dsp": round(STATIC_DSP_PER_TC * tc, 3)}
 
 
 def check_limits(plan: WalkPlan, platform: Platform) -> None:
@@ -159,6 +171,8 @@ def walk_params(settings: WalkSettings, platform: Platform, ramp_time: float = 0
         return value if value is not None else d[name]
 
     ssp, dsp = pick("ssp"), pick("dsp")
+    if settings.planner == "static" and settings.dsp is None:
+        dsp = d["static_dsp"]
     stride = settings.stride
     if stride is None:
         stride = d["stride"] if settings.lateral == 0.0 and settings.turn == 0.0 else 0.0
