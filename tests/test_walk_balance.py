@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import pytest
 
 from conductor.model import RobotModel
-from conductor.state import Schema, State
+from conductor.state import Schema, State, Variable
 from conductor_algorithms.balance import Balance, BalanceParams, left_share
 from conductor_algorithms.estimator import StateEstimator
 from conductor_algorithms.footsteps import place_footsteps, step_increments
@@ -18,9 +20,10 @@ PLATFORM = mini_hubo.PLATFORM
 WEIGHT = PLATFORM.mass * 9.81
 
 
-def _state(balance: Balance, walking: Walking) -> State:
-    """A schema with the planner's and the stabilizer's variables, the plan's first sample written."""
-    schema = Schema.for_platform(PLATFORM, walking.outputs() + balance.outputs() + StateEstimator(PLATFORM).outputs())
+def _state(balance: Balance, walking: Walking, extra: Sequence[Variable] = ()) -> State:
+    """A schema with the planner's and the stabilizer's variables (and ``extra``), the plan's first sample written."""
+    schema = Schema.for_platform(PLATFORM, walking.outputs() + balance.outputs() + StateEstimator(PLATFORM).outputs()
+                                 + list(extra))
     walking.bind(schema)
     balance.bind(schema)
     state = State(schema)

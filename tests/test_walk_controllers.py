@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_walk_balance import _state
 
 from conductor.cli import main
 from conductor.model import RobotModel
-from conductor.state import Schema, State, Variable
+from conductor.state import Variable
 from conductor_algorithms.balance import Balance, BalanceParams
-from conductor_algorithms.estimator import StateEstimator
 from conductor_algorithms.ik import LEG_JOINTS
 from conductor_algorithms.walking import Walking
 from conductor_platforms import mini_hubo
@@ -27,18 +27,7 @@ def _feet_in_pelvis(com_shift: tuple[float, float]) -> np.ndarray:
                       com_offset=tuple(model.com(PLATFORM.home_pose())))
     balance = Balance(PLATFORM, walking.plan.com_height, walking.robot.com_offset, params=BalanceParams(**OFF),
                       com_inputs=("lqi.com",))
-    extra = [Variable(f"lqi.com.{a}", "m", "test CoM correction") for a in "xy"]
-    outputs = walking.outputs() + balance.outputs() + StateEstimator(PLATFORM).outputs() + extra
-    schema = Schema.for_platform(PLATFORM, outputs)
-    walking.bind(schema)
-    balance.bind(schema)
-    state = State(schema)
-    state["time"] = 0.0
-    walking.start(state)
-    walking.step(state)
-    state.assign("imu.pelvis.q[wxyz]", [1.0, 0.0, 0.0, 0.0])
-    state["com.x"], state["com.y"] = state["plan.com.x"], state["plan.com.y"]
-    state.assign("est.base.[xyz]", walking.plan.pelvis[0])
+    state = _state(balance, walking, [Variable(f"lqi.com.{a}", "m", "test CoM correction") for a in "xy"])
     state["lqi.com.x"], state["lqi.com.y"] = com_shift
     balance.step(state)
     q = np.array(PLATFORM.home_pose())
@@ -58,8 +47,9 @@ def test_the_stabilizer_adds_the_lqi_correction_to_the_planned_com():
 @pytest.mark.parametrize("overrides, message", [
     (["script.stabilize=false", "script.controllers.lqi.enabled=true"],
      "script.controllers.lqi: needs the stabilizer"),
-    (["script.controllers.lqi.r=0"], "r"),
-    (["script.controllers.zmp_adjust.iterations=11"], "iterations"),
+    (["script.controllers.lqi.r=0"], "script.controllers.lqi.r: 0.0 is outside"),
+    (["script.controllers.zmp_adjust.iterations=11"],
+     "script.controllers.zmp_adjust.iterations: 11 is outside [0, 10]"),
 ], ids=["lqi-without-stabilizer", "lqi-r-zero", "too-many-filter-passes"])
 def test_bad_controller_settings_are_rejected_before_the_driver_opens(tmp_path, capsys, overrides, message):
     sets = [arg for item in overrides for arg in ("--set", item)]
