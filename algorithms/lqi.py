@@ -11,7 +11,8 @@ control law is Eq. 5.2::
     u(k) = K_p (−G_i Σ_{i≤k} e(i) − G_x X(k))
 
 On the robot (:class:`Lqi`) ``e`` is the *measured* ZMP (the estimator's, from the
-ankle F/T) minus the plan's reference, and ``X`` is the state of the CoM correction
+ankle F/T) minus the reference (by default the stabilizer's desired ZMP of the previous
+tick, :attr:`LqiParams.reference`), and ``X`` is the state of the CoM correction
 the controller commands: the correction is added to the plan's CoM by the leg
 solver (:class:`~conductor_algorithms.balance.Balance`, ``com_inputs``). If the
 robot's ZMP answered the commanded CoM as the cart table does, the loop would be the
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -43,6 +44,8 @@ from conductor_algorithms.ranges import check_ranges
 
 #: Half-width of the band a step response settles in, as a share of the step.
 SETTLING_BAND = 0.02
+#: Where the tracked ZMP reference comes from (:attr:`LqiParams.reference`): its state variable prefix.
+REFERENCES = {"plan": "plan.zmp", "stabilizer": "bal.zmp"}
 
 
 @dataclass
@@ -84,6 +87,10 @@ class LqiParams:
         step_time: run time of a reference ZMP step [s] (the §5.1 step-response
             experiment); negative: no step.
         step: the step (forward, lateral) in the walking frame [m].
+        reference: the ZMP the error is measured from: ``plan`` (``plan.zmp``) or ``stabilizer``
+            (``bal.zmp``, the stabilizer's desired ZMP of the previous tick: the plan's plus its
+            capture-point shift, so the LQI does not pull the ZMP back from where the stabilizer
+            moved it to catch a push).
     """
 
     qe: float = field(default=1.0, metadata={"min": 1e-12, "max": 1e12})
@@ -94,12 +101,15 @@ class LqiParams:
     max_shift: float = field(default=0.6, metadata={"min": 0.0, "max": 2.0})
     step_time: float = field(default=-1.0, metadata={"min": -1.0, "max": 1e6})
     step: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    reference: Literal["plan", "stabilizer"] = field(default="stabilizer", metadata={"choices": REFERENCES})
 
     def __post_init__(self) -> None:
         for name in ("forward", "lateral"):
             if isinstance(getattr(self, name), dict):
                 setattr(self, name, AxisWeights(**getattr(self, name)))
         check_ranges(self)
+        if self.reference not in REFERENCES:
+            raise ValueError(f"reference: expected one of {', '.join(REFERENCES)}, got {self.reference!r}")
         if len(self.step) != 2:
             raise ValueError(f"step: expected (forward, lateral) [m], got {self.step!r}")
 
@@ -168,6 +178,8 @@ class Lqi(Algorithm):
                  rate: float | None = None):
         super().__init__(platform)
         p = self.params = params or LqiParams()
+        self.ref_names = tuple(f"{REFERENCES[p.reference]}.{a}" for a in "xy")
+        self.reads = (*type(self).reads, *self.ref_names)
         dt = 1.0 / (rate or platform.control_rate)
         self.gains = [lqi_gains(dt, com_height, w, p.qe, p.r, p.kp) for w in (p.forward, p.lateral)]
         foot = platform.foot("left")
@@ -193,7 +205,7 @@ class Lqi(Algorithm):
         heading = lyaw + float(wrap_angle(state["plan.rfoot.yaw"] - lyaw)) / 2.0
         c, s = math.cos(heading), math.sin(heading)
         frame = np.array([[c, -s], [s, c]])  # walking frame (forward, lateral) → world
-        ref = np.array([state["plan.zmp.x"], state["plan.zmp.y"]])
+        ref = np.array([state[n] for n in self.ref_names])
         if p.step_time >= 0.0 and state["time"] >= p.step_time:
             ref = ref + frame @ np.asarray(p.step)
         error = np.array([state["zmp.x"], state["zmp.y"]]) - ref

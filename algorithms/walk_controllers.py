@@ -9,7 +9,8 @@ the arm posture and the walking planner the script added):
 0. ``zmp_adjust`` (:mod:`.zmp_adjust`, §5.2) is not a tick: it adjusts the plan the
    walking planner is built with (:func:`plan_adjustment`); the adjusted planner also
    writes ``plan.pelvis_shift.x/y/z``.
-1. ``lqi`` (:mod:`.lqi`, §5.1): reads the measured ZMP and the plan's reference,
+1. ``lqi`` (:mod:`.lqi`, §5.1): reads the measured ZMP and the stabilizer's desired
+   ZMP of the previous tick (``bal.zmp.x/y``; ``reference: plan`` for ``plan.zmp``),
    writes ``lqi.com.x/y``, a CoM correction.
 2. ``balance`` (:mod:`.balance`), the stabilizer: the only writer of the leg joint
    references after the planner. It adds ``lqi.com.x/y`` to the planned CoM before
