@@ -9,6 +9,7 @@ from conductor.errors import ConfigError
 from conductor.state import Schema, State
 from conductor_algorithms.ik import LEG_JOINTS
 from conductor_algorithms.walking import Walking
+from conductor_algorithms.zmp_adjust import ZmpAdjustParams
 from conductor_platforms import mini_hubo
 
 PLATFORM = mini_hubo.PLATFORM
@@ -58,3 +59,15 @@ def test_bad_parameters_fail_at_build_naming_them():
         Walking(PLATFORM, {"stride": 0.5})
     with pytest.raises(ConfigError, match=r"^online: "):
         Walking(PLATFORM, {"planner": "static"}, online=True)
+
+
+@pytest.mark.parametrize("planner", ["preview", "combined"])
+def test_online_mode_matches_the_offline_plan_adjusted_for_the_legs_mass(planner):
+    """With the §5.2 adjustment the online CoM gets the plan's correction too: the same joints, and
+    ``plan.com`` is the whole body's CoM of the planned joints."""
+    params = {"steps": 4, "stride": 0.03, "planner": planner, "stand_before": 2.0}
+    offline = Walking(PLATFORM, params, zmp_adjust=ZmpAdjustParams())
+    joints, com = _run(Walking(PLATFORM, params, online=True, zmp_adjust=ZmpAdjustParams()))
+    assert np.max(np.abs(offline.plan.com_correction)) > 1e-4
+    np.testing.assert_allclose(com, offline.plan.body_com, atol=1e-9)
+    np.testing.assert_allclose(joints, offline.plan.joints, atol=1e-8)
