@@ -4,7 +4,8 @@
     conductor run configs/drc_hubo_pybullet.yaml scripts/walk.py --set script.steps=6 --set script.turn=15
 
 Algorithms, in tick order: the state estimator, the arms held in the home pose, the walking
-planner (``conductor_algorithms.walking``) and the stabilizer (``conductor_algorithms.balance``).
+planner (``conductor_algorithms.walking``), the chapter-5 controllers enabled in
+``script.controllers`` and the stabilizer (``conductor_algorithms.walk_controllers``).
 Lengths and durations left unset come from the platform's legs
 (``conductor_algorithms.walk_setup``); bad parameters, and plans the legs cannot reach within
 their joint limits, are rejected in ``build``, before the driver is opened, naming
@@ -19,9 +20,9 @@ from dataclasses import dataclass, field
 from conductor.dashboard import recorded_names, setup_top_view, style_series, walking_blueprint
 from conductor.errors import ConfigError
 from conductor.world import Terrain
-from conductor_algorithms.balance import Balance, BalanceParams
+from conductor_algorithms.balance import BalanceParams
 from conductor_algorithms.landing_metrics import landing_figures
-from conductor_algorithms.walk_controllers_compliance import ComplianceControllers, add_compliance_controllers
+from conductor_algorithms.walk_controllers import Controllers, add_controllers, plan_adjustment
 from conductor_algorithms.walk_metrics import walk_figures
 from conductor_algorithms.walk_setup import WalkSettings, check_limits, plan_for
 
@@ -33,15 +34,14 @@ class Params(WalkSettings):
     Attributes:
         stabilize: run the stabilizer (``conductor_algorithms.balance``); off plays the plan open loop.
         balance: the stabilizer's gains.
-        compliance: the chapter-5 compliance controllers, after the stabilizer
-            (``conductor_algorithms.walk_controllers_compliance``), all off by default.
+        controllers: the chapter-5 controllers (``conductor_algorithms.walk_controllers``), all off by default.
         plan_terrain: the ground the planner plans on; unset: the world's terrain. A plate in
             the world and none here is a step the planner does not know about.
     """
 
     stabilize: bool = True
     balance: BalanceParams = field(default_factory=BalanceParams)
-    compliance: ComplianceControllers = field(default_factory=ComplianceControllers)
+    controllers: Controllers = field(default_factory=Controllers)
     plan_terrain: Terrain | None = None
 
 
@@ -54,12 +54,10 @@ def build(ctx):
         walk, offset = plan_for(params, ctx.platform, terrain, rate, ctx.config.safety.ramp_time)
         ctx.add("estimator")
         ctx.add("posture", pose="home")
-        walking = ctx.add("walking", params=walk, terrain=terrain, online=params.online, com_offset=offset, rate=rate)
+        walking = ctx.add("walking", params=walk, terrain=terrain, online=params.online, com_offset=offset, rate=rate,
+                          zmp_adjust=plan_adjustment(params.controllers))
         check_limits(walking.plan, ctx.platform)
-        if params.stabilize:
-            ctx.add(Balance(ctx.platform, walking.plan.com_height, walking.robot.com_offset, params=params.balance,
-                            rate=rate))
-        add_compliance_controllers(ctx, params.compliance, walking, rate)
+        add_controllers(ctx, params.controllers, walking, rate, params.balance if params.stabilize else None)
     except (ConfigError, ValueError) as exc:
         raise ConfigError(f"{ctx.config_name}: script.{exc}") from None
     style_series(ctx)

@@ -126,7 +126,7 @@ def test_the_landing_compliance_lowers_the_true_landing_force(tmp_path, platform
     figures = {}
     for on in (False, True):
         summary = walk(tmp_path / str(on), f"{platform}_mujoco.yaml",
-                       ["script.steps=4", f"script.compliance.landing.enabled={str(on).lower()}"])
+                       ["script.steps=4", f"script.controllers.compliance.landing.enabled={str(on).lower()}"])
         assert summary["outcome"] == "completed", summary["message"]
         figures[on] = summary["script"]
         assert not figures[on]["fell"]
@@ -140,7 +140,7 @@ def test_mini_hubo_on_rx28_servos_walks_20_steps_with_the_compliance(tmp_path):
     """Issue 9 item 4: the realistic world (RX-28 servos, self-collision, noisy sensors; random pushes off),
     20 steps: as many touchdowns as steps (F/T and truth) and the distance within 3 % (truth)."""
     summary = walk(tmp_path, "mini_hubo_mujoco_realistic.yaml",
-                   ["script.steps=20", "world.random_pushes.count=0", "script.compliance.landing.enabled=true"])
+                   ["script.steps=20", "world.random_pushes.count=0", "script.controllers.compliance.landing.enabled=true"])
     figures = summary["script"]
     assert summary["outcome"] == "completed", summary["message"]
     assert not figures["fell"] and figures["completed"]
@@ -160,6 +160,6 @@ def test_a_push_the_stabilizer_alone_falls_to_is_survived_with_the_compliance(tm
     survived = {}
     for on in (False, True):
         summary = walk(tmp_path / str(on), f"{platform}_mujoco.yaml",
-                       ["script.steps=4", *push, f"script.compliance.landing.enabled={str(on).lower()}"])
+                       ["script.steps=4", *push, f"script.controllers.compliance.landing.enabled={str(on).lower()}"])
         survived[on] = summary["script"]["survived"]
     assert survived == {False: False, True: True}

@@ -10,7 +10,7 @@ set:
   - script.steps=20
   - record.rerun=false
 grid:
-  script.compliance.landing.enabled: [false, true]
+  script.controllers.compliance.landing.enabled: [false, true]
 seeds: 20
 seed: 28
 seed_paths: [world.random_pushes.seed, driver.options.sensors.seed]
@@ -19,4 +19,4 @@ success:
   - {figure: script.completed, equals: true}
   - {figure: script.truth_touchdowns, equals: 21}   # 20 steps and the closing one
 plot:
-  x: script.compliance.landing.enabled
+  x: script.controllers.compliance.landing.enabled

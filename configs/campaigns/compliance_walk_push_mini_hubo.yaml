@@ -14,7 +14,7 @@ set:
   - world.random_pushes.min_speed=0.15
   - world.random_pushes.directions=[0, 90, 180, 270]
 grid:
-  script.compliance.landing.enabled: [false, true]
+  script.controllers.compliance.landing.enabled: [false, true]
   world.random_pushes.max_speed: [0.2, 0.3, 0.4, 0.5]
 seeds: 20
 seed: 9
@@ -24,4 +24,4 @@ success:
   - {figure: script.completed, equals: true}
 plot:
   x: world.random_pushes.max_speed
-  lines: [script.compliance.landing.enabled]
+  lines: [script.controllers.compliance.landing.enabled]
