@@ -140,7 +140,8 @@ def test_mini_hubo_on_rx28_servos_walks_20_steps_with_the_compliance(tmp_path):
     """Issue 9 item 4: the realistic world (RX-28 servos, self-collision, noisy sensors; random pushes off),
     20 steps: as many touchdowns as steps (F/T and truth) and the distance within 3 % (truth)."""
     summary = walk(tmp_path, "mini_hubo_mujoco_realistic.yaml",
-                   ["script.steps=20", "world.random_pushes.count=0", "script.controllers.compliance.landing.enabled=true"])
+                   ["script.steps=20", "world.random_pushes.count=0",
+                    "script.controllers.compliance.landing.enabled=true"])
     figures = summary["script"]
     assert summary["outcome"] == "completed", summary["message"]
     assert not figures["fell"] and figures["completed"]
