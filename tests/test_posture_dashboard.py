@@ -54,7 +54,7 @@ def context(config_name: str, script: str, overrides: list[str]) -> ScriptContex
 
 def test_push_and_peg_views_show_recorded_variables():
     walls = terrain_overrides(Terrain(kind="boxes", boxes=[default_wall(load_platform("hubo2"))]))
-    names = recorded_names(context("hubo2_mujoco.yaml", "push_wall.py", walls))
+    names = recorded_names(context("hubo2_mujoco.yaml", "push_wall.py", [*walls, "world.self_collision=false"]))
     views = push_views(names)
     assert len(views) == 4
     for name in ("push.lhand.fx", "push.lhand.x", "push.rhand.fz", "push.zmp_model", "push.cmd.pitch"):
