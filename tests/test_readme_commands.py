@@ -37,7 +37,7 @@ def readme_commands(text: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def checkout(tmp_path_factory) -> Path:
-    """A copy of the checkout's files (mtimes kept, so make sees the install as current)."""
+    """A copy of the checkout's files with this checkout's ``.venv`` (make sees that install as current)."""
     listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
                             capture_output=True, check=True).stdout.decode().split("\0")
     copy = tmp_path_factory.mktemp("readme") / "conductor"
@@ -47,6 +47,10 @@ def checkout(tmp_path_factory) -> Path:
             (copy / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, copy / name)
     (copy / ".venv").symlink_to(Path(sys.prefix))
+    stamp = (copy / ".venv" / ".installed").stat().st_mtime if (copy / ".venv" / ".installed").exists() else None
+    for recipe in ("setup.cfg", "pyproject.toml"):  # the borrowed venv is this checkout's install: make must
+        if stamp is not None and (copy / recipe).stat().st_mtime > stamp:  # not rebuild it from the copy
+            os.utime(copy / recipe, (stamp - 1, stamp - 1))
     return copy
 
 
