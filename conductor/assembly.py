@@ -8,6 +8,9 @@ options, loads and builds the script (its parameters, its algorithms), sets up
 the camera feed when an algorithm reads images (:mod:`conductor.camera`), builds
 the schema and binds every algorithm to it, and checks the stream section as the
 streamer will. It opens no device and no socket and writes nothing.
+
+Stream endpoints are checked with :mod:`conductor.zenoh_config` (multicast scouting disabled, explicit
+loopback TCP endpoints only) here, before any Zenoh session opens.
 """
 
 from __future__ import annotations

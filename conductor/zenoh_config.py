@@ -14,7 +14,7 @@ the environment variable :data:`ALLOW_ENV` (``CONDUCTOR_ZENOH_ALLOW=192.168.10.2
 a comma-separated list of literal IPv4 unicast addresses that endpoints may then
 name as well as 127.0.0.1 (``docs/split-processes.md``). It is an environment
 variable, not a config field, so a config file copied from a lab cannot open a
-laptop to its network. Wildcards (``0.0.0.0``), multicast, broadcast, host names,
+laptop to its network. Wildcard (any-interface) addresses, multicast, broadcast, host names,
 UDP and scouting stay refused whatever it says.
 """
 

@@ -17,6 +17,9 @@ that driver class, constructed without I/O, for its ``extra_variables()``. At
 
 A reply that does not come within ``reply_timeout`` is a ``no_reply`` fault; the
 run then ends with the robot in the server's hands (its watchdog holds it).
+
+Its Zenoh session comes from :func:`conductor.zenoh_config.open_session`: multicast scouting
+disabled and only explicit, checked TCP endpoints (loopback unless a lab allows an address).
 """
 
 from __future__ import annotations

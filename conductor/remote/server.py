@@ -21,6 +21,9 @@ Time: while a controller drives, this side never paces itself. It handles each
 request when it arrives, so in lockstep the simulator steps only when a command
 arrives and a split run reproduces the single-process run tick for tick. After a
 loss it ticks every period of the wall clock.
+
+Its Zenoh session comes from :func:`conductor.zenoh_config.open_session`: multicast scouting
+disabled and only explicit, checked TCP listen endpoints (loopback unless a lab allows an address).
 """
 
 from __future__ import annotations
