@@ -22,13 +22,7 @@ motor's torque low-passed with the time constant of the unloaded servo
 (the motor's torque then also accelerates the link, so a swinging joint lags by
 its own inertia once more than the PD).
 
-Contacts. Bullet's rigid contacts give a landing foot an impulse of several
-body weights in one step and make a lifting foot chatter at the threshold of
-contact. The terrain gets a compliance of the order of MuJoCo's default soft
-contact instead: standing, the robot sinks :data:`CONTACT_SINK` (MuJoCo: 0.45 mm
-for DRC-Hubo; at 0.5 mm Mini-Hubo's feet chattered, 35 touchdowns counted for 21),
-critically damped on its own mass, the stiffness shared by the
-:data:`CONTACT_POINTS` corners of two soles.
+Contacts. The terrain is soft, as MuJoCo's contact is (:mod:`.pybullet_terrain`).
 
 F/T sensors read the reaction of the joint just above the sensor link (for a
 foot: the weld of the sole plate to the ankle roll link) with
@@ -55,7 +49,6 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pybullet as p
-import pybullet_data
 
 from conductor.platform import Platform
 from conductor.rotations import quat_to_matrix, rpy_from_quat, wxyz_from_xyzw
@@ -64,27 +57,19 @@ from conductor_drivers.sim.base_world import SimWorld, center_of_pressure
 from conductor_drivers.sim.gains import FRICTION_SPEED, SERVO_FREQUENCY, JointGains
 from conductor_drivers.sim.props import reject_peg
 from conductor_drivers.sim.pybullet_bodies import PybulletBodies
-from conductor_drivers.sim.terrain import terrain_solids
+from conductor_drivers.sim.pybullet_terrain import PybulletTerrain
 from conductor_drivers.sim.world import Truth
 
 #: Joint reaction wrenches in world axes, about the joint origin. Bullet keeps this
 #: flag process-wide, so every world sets the same value.
 JOINT_FEEDBACK_MODE = p.JOINT_FEEDBACK_IN_WORLD_SPACE | p.JOINT_FEEDBACK_IN_JOINT_FRAME
-#: Collision group bit that only terrain bodies carry (rays filter on it).
-TERRAIN_COLLISION_GROUP = 4
-#: Height a ground ray starts from [m].
-RAY_TOP = 50.0
 #: Camera clipping planes [m].
 CAMERA_NEAR, CAMERA_FAR = 0.01, 30.0
-#: Static sinkage of the standing robot into the terrain [m].
-CONTACT_SINK = 0.0002
-#: Contact points the standing robot's weight shares (four corners of each sole).
-CONTACT_POINTS = 8
 #: Time constant of the low-pass on the motor torques that sets the servos' sag [s].
 SAG_TIME_CONSTANT = 1.0 / (2.0 * math.pi * SERVO_FREQUENCY)
 
 
-class PybulletWorld(PybulletBodies, SimWorld):
+class PybulletWorld(PybulletBodies, PybulletTerrain, SimWorld):
     """A :class:`~conductor_drivers.sim.world.PhysicsWorld` simulated by PyBullet.
 
     Args:
@@ -123,7 +108,7 @@ class PybulletWorld(PybulletBodies, SimWorld):
         return fn(*args, physicsClientId=self.client, **kwargs)
 
     def _build(self) -> None:
-        platform, terrain = self.platform, self.world.terrain
+        platform = self.platform
         self._call(p.setGravity, 0.0, 0.0, -self.world.gravity)
         self._call(p.setTimeStep, self.timestep)
         self._call(
@@ -131,11 +116,7 @@ class PybulletWorld(PybulletBodies, SimWorld):
             jointFeedbackMode=JOINT_FEEDBACK_MODE,
             numSolverIterations=self.solver_iterations,
         )
-        plane = self._call(p.loadURDF, f"{pybullet_data.getDataPath()}/plane.urdf", useFixedBase=True)
-        self._terrain = [plane] + [self._add_solid(s) for s in terrain_solids(terrain)]
-        for body in self._terrain:
-            self._call(p.changeDynamics, body, -1, lateralFriction=terrain.friction)
-            self._call(p.setCollisionFilterGroupMask, body, -1, 1 | TERRAIN_COLLISION_GROUP, -1)
+        self._load_terrain()
         position, (w, x, y, z) = self.spawn_pose()
         flags = p.URDF_USE_INERTIA_FROM_FILE
         if self.world.self_collision:
@@ -165,25 +146,6 @@ class PybulletWorld(PybulletBodies, SimWorld):
         self._soften_terrain()
         self._set_servo_gains()
         self._apply_servos()
-
-    def _soften_terrain(self) -> None:
-        """Terrain contact stiffness and damping from the robot's mass (see the module docstring)."""
-        stiffness = self.mass * self.world.gravity / CONTACT_SINK
-        damping = 2.0 * math.sqrt(stiffness * self.mass)
-        for body in self._terrain:
-            self._call(
-                p.changeDynamics, body, -1,
-                contactStiffness=stiffness / CONTACT_POINTS, contactDamping=damping / CONTACT_POINTS,
-            )
-
-    def _add_solid(self, solid) -> int:
-        half = solid.half_size.tolist()
-        shape = self._call(p.createCollisionShape, p.GEOM_BOX, halfExtents=half)
-        visual = self._call(p.createVisualShape, p.GEOM_BOX, halfExtents=half, rgbaColor=list(solid.rgba))
-        w, x, y, z = solid.quaternion_wxyz()
-        return self._call(
-            p.createMultiBody, 0.0, shape, visual, solid.center.tolist(), baseOrientation=[x, y, z, w]
-        )
 
     def _map_links(self) -> None:
         """Name lookups: joint indices in platform order, link indices by URDF link name."""
@@ -395,13 +357,6 @@ class PybulletWorld(PybulletBodies, SimWorld):
             push_force=self.pushes.force.copy(),
             push_impulse=self.pushes.impulse,
         )
-
-    def ground_height(self, x: float, y: float) -> float:
-        """Terrain height [m] under (x, y) from a downward ray that sees terrain bodies only."""
-        hit = self._call(
-            p.rayTestBatch, [[x, y, RAY_TOP]], [[x, y, -RAY_TOP]], collisionFilterMask=TERRAIN_COLLISION_GROUP
-        )[0]
-        return float(hit[3][2]) if hit[0] >= 0 else float("nan")
 
     def camera_image(self, sensor: str) -> np.ndarray:
         """RGB uint8 image (height, width, 3) from camera ``sensor`` at its declared size and tilt (TinyRenderer)."""
