@@ -44,13 +44,13 @@ from conductor_platforms.dynamixel_tables import ServoTable, hardware_of
 
 from . import setup
 from .bus import DynamixelBus
+from .bus_stats import BusStats
 from .calibration import load_calibration
 from .errors import DynamixelError, servos
 from .joint_map import JointMap
 from .link import ByteLink, SerialLink, open_serial
 from .sensor_node import DATA_ADDRESS, NODE_TABLES, NodeData
 from .timing import BusTiming, fine_timer_slack
-from .transactions import BusStats
 
 
 @dataclass
