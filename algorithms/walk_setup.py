@@ -20,6 +20,7 @@ from conductor.errors import ConfigError
 from conductor.model import RobotModel
 from conductor.platform import Platform
 from conductor.world import Terrain
+from conductor_algorithms.balance import BalanceParams
 from conductor_algorithms.walk_params import WalkingRobot, WalkParams, check_walk, resolved_com_height
 from conductor_algorithms.walk_plan import WalkPlan, plan_walk
 
@@ -46,6 +47,30 @@ SETTLE = 1.6
 LOWEST_COM = 0.75
 #: Reach share of the pelvis that follows the legs, when no constant CoM height fits.
 LEG_EXTENSION = 0.95
+
+
+@dataclass
+class StabilizedGait:
+    """The gait timing and the stabilizer of a script that plans its walks as it goes (obstacle
+    avoidance, tele-operation); ``None`` takes the platform default.
+
+    Attributes:
+        planner: CoM planner of every walk.
+        ssp: single-support duration [s].
+        dsp: double-support duration [s].
+        foot_lift: swing-foot lift [m].
+        com_height: CoM height above the sole [m]; default fitted to the script's largest step.
+        stabilize: run the stabilizer (``conductor_algorithms.balance``).
+        balance: the stabilizer's gains.
+    """
+
+    planner: Literal["preview", "cycloid", "combined", "static"] = "preview"
+    ssp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
+    dsp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
+    foot_lift: float | None = field(default=None, metadata={"min": 0.0, "max": 1.0})
+    com_height: float | None = field(default=None, metadata={"min": 0.01, "max": 3.0})
+    stabilize: bool = True
+    balance: BalanceParams = field(default_factory=BalanceParams)
 
 
 @dataclass

@@ -16,7 +16,6 @@ simulator truth: the goal reached within ``goal_tolerance`` and no sole touching
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 import rerun as rr
@@ -26,42 +25,30 @@ from conductor.dashboard import recorded_names, robot_view, setup_top_view, styl
 from conductor.errors import ConfigError
 from conductor.palette import ZMP_POINT
 from conductor_algorithms import walk_setup
-from conductor_algorithms.balance import Balance, BalanceParams
+from conductor_algorithms.balance import Balance
 from conductor_algorithms.vision.avoid import AvoidObstacles, AvoidParams
 from conductor_algorithms.vision.clearance import clearance, true_soles
 from conductor_algorithms.walk_metrics import FALL_NEAR, zmp_margins
 from conductor_algorithms.walk_params import WalkingRobot
+from conductor_algorithms.walk_setup import StabilizedGait
 
 #: Steps of the walk the CoM height is fitted with (path following turns up to max_turn per step).
 FIT_STEPS = 4
 
 
 @dataclass
-class Params:
-    """Obstacle-avoidance parameters (the config's ``script:`` section; ``None`` takes the platform default).
+class Params(StabilizedGait):
+    """Obstacle-avoidance parameters (the config's ``script:`` section): the gait and stabilizer of
+    :class:`StabilizedGait` (its ``com_height`` fitted to the stride and ``avoid.max_turn``) and:
 
     Attributes:
-        planner: CoM planner of every segment.
         stride: largest stride of path following [m]; default the walking script's.
-        ssp: single-support duration [s].
-        dsp: double-support duration [s].
-        foot_lift: swing-foot lift [m].
-        com_height: CoM height above the sole [m]; default fitted to the stride and ``avoid.max_turn``.
-        stabilize: run the stabilizer.
-        balance: the stabilizer's gains.
         avoid: goal, segments, colour rule, map and path parameters.
         goal_tolerance: success needs the true stance this close to the goal [m].
         max_duration: the run ends after this long if the avoider has not finished [s].
     """
 
-    planner: Literal["preview", "cycloid", "combined", "static"] = "preview"
     stride: float | None = field(default=None, metadata={"min": 0.001, "max": 2.0})
-    ssp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
-    dsp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
-    foot_lift: float | None = field(default=None, metadata={"min": 0.0, "max": 1.0})
-    com_height: float | None = field(default=None, metadata={"min": 0.01, "max": 3.0})
-    stabilize: bool = True
-    balance: BalanceParams = field(default_factory=BalanceParams)
     avoid: AvoidParams = field(default_factory=AvoidParams)
     goal_tolerance: float = field(default=0.05, metadata={"min": 0.001, "max": 100.0})
     max_duration: float = field(default=240.0, metadata={"min": 1.0, "max": 86400.0})

@@ -16,48 +16,42 @@ commanded plan is checked against the joint limits as the walking script's is.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
 from conductor.dashboard import recorded_names, setup_top_view, style_series, walking_blueprint
 from conductor.errors import ConfigError
-from conductor_algorithms.balance import Balance, BalanceParams
+from conductor_algorithms.balance import Balance
 from conductor_algorithms.teleop import TeleopLink, TeleopWalking
 from conductor_algorithms.walk_params import WalkingRobot
-from conductor_algorithms.walk_setup import WalkSettings, check_limits, com_offset, fit_com_height, walk_params
+from conductor_algorithms.walk_setup import (
+    StabilizedGait,
+    WalkSettings,
+    check_limits,
+    com_offset,
+    fit_com_height,
+    walk_params,
+)
 
 #: Steps of the walk the CoM height is fitted with.
 FIT_STEPS = 4
 
 
 @dataclass
-class Params:
-    """Teleoperation parameters (the config's ``script:`` section; ``None`` takes the platform default).
+class Params(StabilizedGait):
+    """Teleoperation parameters (the config's ``script:`` section): the gait and stabilizer of
+    :class:`StabilizedGait` (``planner`` for commands that name none, ``com_height`` fitted to
+    ``max_stride``) and:
 
     Attributes:
         duration: run length [s].
-        planner: walking mode of commands that name none.
         max_stride: largest forward stride the CoM height is fitted for [m]; default the walking
             script's stride.
-        ssp: single-support duration [s].
-        dsp: double-support duration [s].
-        foot_lift: swing-foot lift [m].
-        com_height: CoM height above the sole [m]; default fitted to ``max_stride``.
-        stabilize: run the ankle-compliance stabilizer (``conductor_algorithms.balance``).
-        balance: the stabilizer's gains.
         teleop: command and status keys, endpoints, queue length.
     """
 
     duration: float = field(default=60.0, metadata={"min": 0.0, "max": 86400.0})
-    planner: Literal["preview", "cycloid", "combined", "static"] = "preview"
     max_stride: float | None = field(default=None, metadata={"min": 0.0, "max": 2.0})
-    ssp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
-    dsp: float | None = field(default=None, metadata={"min": 0.0, "max": 60.0})
-    foot_lift: float | None = field(default=None, metadata={"min": 0.0, "max": 1.0})
-    com_height: float | None = field(default=None, metadata={"min": 0.01, "max": 3.0})
-    stabilize: bool = True
-    balance: BalanceParams = field(default_factory=BalanceParams)
     teleop: TeleopLink = field(default_factory=TeleopLink)
 
 
